@@ -1,0 +1,228 @@
+"""Analytic primitives, solid textures and a vectorised nearest-hit ray caster (numpy).
+
+Every ray of a frame starts at the camera centre ``origin`` (world, metres) and has the
+world direction ``R_w_c @ K^-1 [u, v, 1]``. Because the camera-frame direction has z = 1,
+the ray parameter ``t`` of a hit IS its z-depth; no conversion from ray length is needed.
+
+Primitives (frozen dataclasses): ``intersect(o, d) -> t`` (inf = miss) and
+``surface(p, light) -> (n . light, texture coordinates)`` at hit points p (M,3):
+
+- ``Plane``     ``n . X = offset``; ``n`` points to the side the camera is on.
+- ``Cylinder``  vertical (axis along world y), seen from outside (``inside=False``) or
+  from inside (``inside=True``); textured in cylindrical coordinates (r, y, arc length).
+- ``Box``       oriented box (centre, rotation ``R_w_b``, half sizes), textured in its own
+  frame, so a moving box carries its texture along.
+- ``Sphere``    textured in coordinates relative to its centre.
+
+Textures are sums of smooth sinusoids of the 3-D texture coordinate (``Material``);
+shading is a half-Lambert term of the surface normal, so a surface point has one colour
+whatever camera looks at it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+LIGHT_W = np.array([0.3, -1.0, -0.4]) / np.linalg.norm([0.3, -1.0, -0.4])  # world, y down: light from above
+_EPS = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class Material:
+    """Solid texture ``rgb(q) = base + sum_k colours[k] * sin(freqs[k] . q + phases[k])``.
+
+    base (3,), freqs (K,3) rad per texture-coordinate unit (metres), phases (K,), colours (K,3).
+    """
+
+    base: np.ndarray
+    freqs: np.ndarray
+    phases: np.ndarray
+    colours: np.ndarray
+
+
+def make_material(rng: np.random.Generator, base, wavelengths=(0.3, 4.0), num_waves: int = 8,
+                  amplitude: float = 0.33, aniso=(1.0, 1.0, 1.0), arc_radius: float | None = None,
+                  tilt: float = 0.5) -> Material:
+    """Random smooth texture: wavelengths (metres) spread geometrically, amplitude ~ wavelength**tilt.
+
+    ``aniso`` scales the frequency per texture axis (small = smoother along that axis).
+    With ``arc_radius`` the third axis is arc length on a ring of that radius and its
+    frequencies are rounded so the texture closes seamlessly around the ring.
+    """
+    lam = np.geomspace(wavelengths[0], wavelengths[1], num_waves)
+    dirs = rng.normal(size=(num_waves, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    freqs = dirs * (2 * np.pi / lam)[:, None] * np.asarray(aniso, float)
+    if arc_radius is not None:
+        freqs[:, 2] = np.round(freqs[:, 2] * arc_radius) / arc_radius
+    amps = (lam / lam[-1]) ** tilt
+    amps *= amplitude / amps.sum()
+    hues = rng.uniform(-1.0, 1.0, size=(num_waves, 3)) + 1.5 * rng.choice([-1.0, 1.0], size=(num_waves, 1))
+    hues /= np.abs(hues).max(axis=1, keepdims=True)
+    return Material(np.asarray(base, float), freqs, rng.uniform(0, 2 * np.pi, num_waves), hues * amps[:, None])
+
+
+def texture(mat: Material, q: np.ndarray) -> np.ndarray:
+    """Evaluate ``mat`` at texture coordinates q (M,3) -> rgb (M,3) float32, about [0, 1]."""
+    phase = q.astype(np.float32) @ mat.freqs.T.astype(np.float32) + mat.phases.astype(np.float32)  # (M,K)
+    return np.sin(phase) @ mat.colours.astype(np.float32) + mat.base.astype(np.float32)
+
+
+@dataclass(frozen=True, eq=False)
+class Plane:
+    normal_w: np.ndarray  # (3,) unit, towards the camera's side
+    offset: float
+    mat: Material
+    lit: bool = True  # False: emissive (sky)
+    corners = None  # unbounded: no screen-space culling
+
+    def intersect(self, o, d):
+        t = float(self.offset - self.normal_w @ o) / (d @ self.normal_w.astype(d.dtype))
+        return np.where(t > _EPS, t, np.inf)
+
+    def surface(self, p, light):
+        return np.full(len(p), float(self.normal_w @ light), p.dtype), p
+
+
+@dataclass(frozen=True, eq=False)
+class Cylinder:
+    centre_xz: tuple[float, float]
+    radius: float
+    inside: bool  # True: the camera is inside (outer wall of a ring road)
+    mat: Material
+    corners = None
+    lit = True
+
+    def intersect(self, o, d):
+        ox, oz = float(o[0] - self.centre_xz[0]), float(o[2] - self.centre_xz[1])
+        dx, dz = d[..., 0], d[..., 2]
+        a = dx * dx + dz * dz
+        b = dx * ox + dz * oz
+        disc = b * b - a * (ox * ox + oz * oz - self.radius ** 2)
+        root = np.sqrt(np.maximum(disc, 0.0))
+        t = (-b + root) / a if self.inside else (-b - root) / a
+        return np.where((disc >= 0) & (t > _EPS), t, np.inf)
+
+    def surface(self, p, light):
+        x, z = p[:, 0] - self.centre_xz[0], p[:, 2] - self.centre_xz[1]
+        r = np.hypot(x, z)
+        n_dot_l = (x * float(light[0]) + z * float(light[2])) / r * (-1.0 if self.inside else 1.0)
+        return n_dot_l, np.stack([r, p[:, 1], self.radius * np.arctan2(z, x)], axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class Box:
+    centre: np.ndarray  # (3,) world
+    R_w_b: np.ndarray  # (3,3) box axes in world
+    half: np.ndarray  # (3,) half sizes, metres
+    mat: Material
+    lit = True
+
+    @cached_property
+    def corners(self):
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+        return self.centre + (signs * self.half) @ self.R_w_b.T  # (8,3)
+
+    def intersect(self, o, d):
+        o_b = (self.R_w_b.T @ (o - self.centre)).tolist()  # camera centre in the box frame
+        R, half = self.R_w_b.astype(d.dtype), self.half.tolist()
+        t_near, t_far = -np.inf, np.inf
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for i in range(3):  # slabs; per-axis arrays are faster than reducing a (...,3) axis
+                inv = 1.0 / (d @ R[:, i])
+                ta, tb = (-half[i] - o_b[i]) * inv, (half[i] - o_b[i]) * inv
+                t_near = np.maximum(t_near, np.minimum(ta, tb))
+                t_far = np.minimum(t_far, np.maximum(ta, tb))
+        return np.where((t_near <= t_far) & (t_near > _EPS), t_near, np.inf)
+
+    def surface(self, p, light):
+        local = (p - self.centre.astype(p.dtype)) @ self.R_w_b.astype(p.dtype)  # (M,3) box frame
+        rel = local / self.half.astype(p.dtype)  # the hit face has |rel| = 1 on its axis
+        mag = np.abs(rel)
+        n_b = np.where(mag >= mag.max(axis=1, keepdims=True), np.sign(rel), 0)  # (M,3) face normal
+        return n_b @ (self.R_w_b.T @ light).astype(p.dtype), local
+
+
+@dataclass(frozen=True, eq=False)
+class Sphere:
+    centre: np.ndarray  # (3,) world
+    radius: float
+    mat: Material
+    lit = True
+
+    @cached_property
+    def corners(self):
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+        return self.centre + signs * self.radius
+
+    def intersect(self, o, d):
+        oc = o - self.centre
+        a = np.einsum("...i,...i->...", d, d)
+        b = d @ oc.astype(d.dtype)
+        disc = b * b - a * float(oc @ oc - self.radius ** 2)
+        t = (-b - np.sqrt(np.maximum(disc, 0.0))) / a
+        return np.where((disc >= 0) & (t > _EPS), t, np.inf)
+
+    def surface(self, p, light):
+        rel = p - self.centre.astype(p.dtype)
+        return rel @ (light / self.radius).astype(p.dtype), rel
+
+
+def screen_windows(prims, T_c_w: np.ndarray, K: np.ndarray, height: int, width: int, near: float = 0.05):
+    """Pixel rectangle (row slice, column slice) that can contain each primitive, or None.
+
+    Bounded primitives are culled by projecting their 8 bounding corners (camera in
+    front of all of them) -- a cheap conservative bound; otherwise the full image.
+    """
+    full = (slice(0, height), slice(0, width))
+    out = [full] * len(prims)
+    bounded = [k for k, p in enumerate(prims) if p.corners is not None]
+    if not bounded:
+        return out
+    corners_w = np.stack([prims[k].corners for k in bounded])  # (P,8,3)
+    pts_c = corners_w @ T_c_w[:3, :3].T + T_c_w[:3, 3]  # (P,8,3)
+    z = pts_c[..., 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = K[0, 0] * pts_c[..., 0] / z + K[0, 2]
+        v = K[1, 1] * pts_c[..., 1] / z + K[1, 2]
+    for j, k in enumerate(bounded):
+        if (z[j] <= 0).all():
+            out[k] = None
+        elif (z[j] > near).all():
+            u0, u1 = max(int(np.floor(u[j].min())) - 1, 0), min(int(np.ceil(u[j].max())) + 2, width)
+            v0, v1 = max(int(np.floor(v[j].min())) - 1, 0), min(int(np.ceil(v[j].max())) + 2, height)
+            out[k] = (slice(v0, v1), slice(u0, u1)) if (u1 > u0 and v1 > v0) else None
+    return out
+
+
+def cast(prims, origin: np.ndarray, dirs: np.ndarray, windows) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest hit per ray: dirs (H,W,3) world (float32) -> (t (H,W) same dtype, prim index (H,W) int16, -1 = miss)."""
+    t_best = np.full(dirs.shape[:2], np.inf, dtype=dirs.dtype)
+    idx = np.full(dirs.shape[:2], -1, dtype=np.int16)
+    for k, (prim, win) in enumerate(zip(prims, windows)):
+        if win is None:
+            continue
+        t = prim.intersect(origin, dirs[win])
+        tb, ib = t_best[win], idx[win]  # views: writes go through
+        closer = t < tb
+        tb[closer] = t[closer]
+        ib[closer] = k
+    return t_best, idx
+
+
+def shade(prims, origin: np.ndarray, dirs: np.ndarray, t: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Colour of every hit: texture * (0.75 + 0.25 n.L) (1 when unlit). Returns (H,W,3) float32 in about [0, 1]."""
+    rgb = np.zeros((idx.size, 3), np.float32)
+    flat = idx.ravel()
+    order = np.argsort(flat, kind="stable")  # pixels grouped by primitive
+    ends = np.cumsum(np.bincount(flat + 1, minlength=len(prims) + 1))
+    p_all = origin.astype(dirs.dtype) + t.reshape(-1, 1) * dirs.reshape(-1, 3)  # (HW,3) world hit points
+    for k in np.flatnonzero(np.diff(ends)):
+        sel = order[ends[k]:ends[k + 1]]
+        p = p_all[sel]
+        n_dot_l, q = prims[k].surface(p, LIGHT_W)
+        lam = 0.75 + 0.25 * n_dot_l if prims[k].lit else np.ones_like(n_dot_l)
+        rgb[sel] = texture(prims[k].mat, q) * lam[:, None]
+    return rgb.reshape(idx.shape + (3,))

@@ -1,0 +1,182 @@
+"""The full SC-Depth objective over a 3-frame snippet (layer 2: uses warp, masks, losses).
+
+Eq. 1 of the paper: ``L = α L_P^M + β L_S + γ L_G``. For each source frame the release
+evaluates two directed pairs, target ← source (pose ``T_src_tgt``) and source ← target
+(pose ``T_tgt_src``, a second PoseNet pass), and SUMS the four pair values (it does not
+average them). Each pair: warp, D_diff (Eq. 5), auto-mask (Eq. 8) times the valid mask,
+photometric map (Eq. 2) weighted by M_s = 1 − D_diff (Eq. 7, 9), masked means.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+import torch
+import torch.nn.functional as F
+
+from scdepth_mini import geometry, losses, masks, validate, warp
+from scdepth_mini.warp import WarpResult
+
+Depths = "torch.Tensor | Sequence[torch.Tensor]"
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    """Switches and weights of the objective. ``LossConfig.official()`` = the authors' release."""
+    w_photo: float = 1.0          # α of Eq. 1
+    w_smooth: float = 0.1         # β of Eq. 1
+    w_geometry: float = 0.5       # γ of Eq. 1 (0 turns L_G off; it is still reported)
+    use_ssim: bool = True         # mix a structural term into the photometric error (Eq. 2)
+    structure: str = "ssim"       # that term: "ssim" (paper) or "ncc" (ablation)
+    ssim_weight: float = 0.85     # 1 − λ of Eq. 2
+    use_self_mask: bool = True    # weight the photometric map by M_s = 1 − D_diff (Eq. 9)
+    use_auto_mask: bool = True    # drop pixels where not moving explains better (Eq. 8)
+    num_scales: int = 1           # depth scales used (coarser ones upsampled, nearest)
+    padding_mode: str = "zeros"   # grid_sample padding: "zeros" or "border"
+    profile: str = "clean"        # "clean" or "official" (DESIGN.md's profile table)
+    min_valid: "float | None" = None  # masked-mean guard; None = 0 (clean) / 10000 (official)
+
+    def __post_init__(self):
+        for name in ("w_photo", "w_smooth", "w_geometry", "ssim_weight"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ValueError(f"LossConfig.{name}: expected a finite number ≥ 0, got {value!r}")
+        if not 0 <= self.ssim_weight <= 1:
+            raise ValueError(f"LossConfig.ssim_weight: expected a value in [0, 1], got {self.ssim_weight}")
+        validate.choice("LossConfig.structure", self.structure, losses.STRUCTURES)
+        validate.choice("LossConfig.padding_mode", self.padding_mode, warp.PADDING_MODES)
+        validate.choice("LossConfig.profile", self.profile, geometry.PROFILES)
+        if not isinstance(self.num_scales, int) or self.num_scales < 1:
+            raise ValueError(f"LossConfig.num_scales: expected an int ≥ 1, got {self.num_scales!r}")
+
+    @classmethod
+    def official(cls, **overrides) -> "LossConfig":
+        """The release's settings: official profile, weights 1 / 0.1 / 0.5, both masks, SSIM."""
+        return cls(**{"profile": "official", **overrides})
+
+    @property
+    def min_count(self) -> float:
+        """Masked means are 0 unless the channel-expanded mask sum exceeds this."""
+        if self.min_valid is not None:
+            return self.min_valid
+        return 10000 if self.profile == "official" else 0
+
+    def with_(self, **changes) -> "LossConfig":
+        """A copy with some fields changed (the ablation switches)."""
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class PairTerms:
+    """One directed pair target ← source.
+
+    photo, geometry: scalars, the pair's L_P^M (Eq. 9) and L_G (Eq. 6).
+    photo_map: (B,C,H,W) photometric error after the M_s weighting.
+    mask: (B,1,H,W) the pixels the means run over: valid · M_a.
+    diff_depth: (B,1,H,W) D_diff (Eq. 5). self_mask: (B,1,H,W) M_s (ones when off).
+    warp: the :class:`WarpResult`. auto_mask: (B,1,H,W) M_a, or None when off.
+    """
+    photo: torch.Tensor
+    geometry: torch.Tensor
+    photo_map: torch.Tensor
+    mask: torch.Tensor
+    diff_depth: torch.Tensor
+    self_mask: torch.Tensor
+    warp: WarpResult
+    auto_mask: "torch.Tensor | None" = None
+
+
+@dataclass(frozen=True)
+class LossTerms:
+    """Scalars of Eq. 1 for a snippet, and the directed pairs they came from.
+
+    total = w_photo·photo + w_smooth·smooth + w_geometry·geometry. ``pairs`` is in the
+    release's order: for each source i, for each scale s: (tgt ← src_i), (src_i ← tgt).
+    """
+    total: torch.Tensor
+    photo: torch.Tensor
+    geometry: torch.Tensor
+    smooth: torch.Tensor
+    pairs: tuple[PairTerms, ...]
+
+
+def pair_terms(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Tensor,
+               depth_src: torch.Tensor, T_src_tgt: torch.Tensor, K: torch.Tensor,
+               cfg: LossConfig = LossConfig()) -> PairTerms:
+    """Loss terms of one directed pair: reconstruct ``img_tgt`` from ``img_src``.
+
+    img_tgt, img_src: (B,3,H,W) (normalised as the networks see them, in the release);
+    depth_tgt, depth_src: (B,1,H,W) > 0; T_src_tgt: (B,4,4)/(B,3,4)/(B,6) target → source;
+    K: (B,3,3) or (3,3). Returns :class:`PairTerms`.
+    """
+    sizes = validate.tensor("img_tgt", img_tgt, ("B", "C", "H", "W"))
+    validate.tensor("img_src", img_src, tuple(img_tgt.shape))
+    validate.same_kind("img_tgt", img_tgt, img_src=img_src)
+    w = warp.inverse_warp(img_src, depth_tgt, T_src_tgt, K, depth_src, cfg.padding_mode, cfg.profile)
+    diff_depth = losses.depth_inconsistency(w.depth_computed, w.depth_sampled)
+    mask, a_mask = w.valid, None
+    if cfg.use_auto_mask:
+        a_mask = masks.auto_mask(img_tgt, img_src, w.img)
+        mask = a_mask * w.valid
+    structure = cfg.structure if cfg.use_ssim else None
+    photo_map = losses.photometric_map(img_tgt, w.img, cfg.ssim_weight, structure)
+    self_mask = masks.self_discovered_mask(diff_depth) if cfg.use_self_mask else torch.ones_like(diff_depth)
+    if cfg.use_self_mask:
+        photo_map = photo_map * self_mask
+    photo = losses.masked_mean(photo_map, mask, cfg.min_count)
+    geometry_term = losses.masked_mean(diff_depth, mask, cfg.min_count)
+    return PairTerms(photo, geometry_term, photo_map, mask, diff_depth, self_mask, w, a_mask)
+
+
+def _scales(name: str, depth: Depths, size: tuple[int, int], n: int) -> list[torch.Tensor]:
+    """The first ``n`` scales of a depth list, each upsampled (nearest) to ``size``."""
+    levels = [depth] if isinstance(depth, torch.Tensor) else list(depth)
+    if not levels:
+        raise ValueError(f"{name}: expected a depth tensor or a non-empty list of them, got an empty list")
+    out = []
+    for s, d in enumerate(levels[:n]):
+        validate.tensor(f"{name}[{s}]", d, (None, 1, None, None))
+        out.append(d if tuple(d.shape[-2:]) == size else F.interpolate(d, size, mode="nearest"))
+    return out
+
+
+def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_tgt: Depths,
+                 depths_src: Sequence[Depths], T_src_tgt: Sequence[torch.Tensor],
+                 T_tgt_src: Sequence[torch.Tensor], K: torch.Tensor,
+                 cfg: LossConfig = LossConfig()) -> LossTerms:
+    """Eq. 1 over a snippet: 2 directed pairs per source frame, summed, plus smoothness.
+
+    Args:
+        img_tgt: (B,3,H,W) target image; imgs_src: list of (B,3,H,W) source images.
+        depth_tgt: (B,1,H,W), or a list over scales (index 0 full size, coarser ones are
+            upsampled). depths_src: one such entry per source frame.
+        T_src_tgt: per source, (B,4,4)/(B,3,4)/(B,6) target → source;
+        T_tgt_src: per source, source → target (the release's second PoseNet pass).
+        K: (B,3,3) or (3,3). cfg: :class:`LossConfig`.
+    Smoothness uses the full-size depth of the target and of every source.
+    """
+    n_src = len(imgs_src)
+    for name, seq in (("depths_src", depths_src), ("T_src_tgt", T_src_tgt), ("T_tgt_src", T_tgt_src)):
+        if len(seq) != n_src:
+            raise ValueError(f"{name}: expected one entry per source image ({n_src}), got {len(seq)}")
+    if n_src == 0:
+        raise ValueError("imgs_src: expected at least one source image, got none")
+    size = tuple(img_tgt.shape[-2:])
+    n = cfg.num_scales
+    d_tgt = _scales("depth_tgt", depth_tgt, size, n)
+    photo = geometry_term = torch.zeros((), device=img_tgt.device, dtype=img_tgt.dtype)
+    pairs = []
+    for i, img_src in enumerate(imgs_src):
+        d_src = _scales(f"depths_src[{i}]", depths_src[i], size, n)
+        for dt, ds in zip(d_tgt, d_src):
+            fwd = pair_terms(img_tgt, img_src, dt, ds, T_src_tgt[i], K, cfg)
+            bwd = pair_terms(img_src, img_tgt, ds, dt, T_tgt_src[i], K, cfg)
+            photo = photo + (fwd.photo + bwd.photo)
+            geometry_term = geometry_term + (fwd.geometry + bwd.geometry)
+            pairs += [fwd, bwd]
+    smooth = losses.smoothness_loss(d_tgt[0], img_tgt)
+    for i, img_src in enumerate(imgs_src):
+        smooth = smooth + losses.smoothness_loss(_scales(f"depths_src[{i}]", depths_src[i], size, 1)[0], img_src)
+    total = cfg.w_photo * photo + cfg.w_smooth * smooth + cfg.w_geometry * geometry_term
+    return LossTerms(total, photo, geometry_term, smooth, tuple(pairs))

@@ -1,0 +1,164 @@
+"""objective.py: the snippet loss in both profiles, against an independent release oracle."""
+import dataclasses
+
+import pytest
+import torch
+import torch.nn.functional as F
+
+import reference_release as release
+from scdepth_mini import LossConfig, geometry, losses, pair_terms, snippet_loss
+
+
+def snippet(b=2, h=64, w=208, dtype=torch.float32, seed=0):
+    """Smooth random images (normalised like the release), depths and small poses."""
+    g = torch.Generator().manual_seed(seed)
+    imgs = [(F.avg_pool2d(torch.rand(b, 3, h, w, generator=g, dtype=dtype), 5, 1, 2) - 0.45) / 0.225
+            for _ in range(3)]
+    depths = [(1 + 4 * torch.rand(b, 1, h, w, generator=g, dtype=dtype)).requires_grad_() for _ in range(3)]
+    poses = [(0.01 * torch.randn(b, 6, generator=g, dtype=dtype)).requires_grad_() for _ in range(4)]
+    K = torch.tensor([[0.58 * w, 0, (w - 1) / 2], [0, 1.92 * h, (h - 1) / 2], [0, 0, 1]], dtype=dtype)
+    return imgs, depths, poses, K.expand(b, 3, 3).contiguous()
+
+
+def library(imgs, depths, poses, K, cfg):
+    return snippet_loss(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]],
+                        poses[:2], poses[2:], K, cfg)
+
+
+def test_official_reproduces_the_release():
+    imgs, depths, poses, K = snippet()
+    ref = release.loss_step(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]],
+                            poses[:2], poses[2:], K)
+    ref_grads = torch.autograd.grad(ref[0], depths + poses)
+    ours = library(imgs, depths, poses, K, LossConfig.official())
+    got = (ours.total, ours.photo, ours.geometry, ours.smooth)
+    assert all(torch.equal(a, b) for a, b in zip(got, ref)), [(float(a), float(b)) for a, b in zip(got, ref)]
+    for a, b in zip(torch.autograd.grad(ours.total, depths + poses), ref_grads):
+        assert torch.allclose(a, b, rtol=1e-4, atol=1e-5 * b.abs().max())
+
+
+def test_sum_of_four_pairs_and_weights():
+    imgs, depths, poses, K = snippet(h=16, w=24)
+    cfg = LossConfig(min_valid=0)
+    t = library(imgs, depths, poses, K, cfg)
+    pairs = [pair_terms(imgs[1], imgs[0], depths[1], depths[0], poses[0], K, cfg),
+             pair_terms(imgs[0], imgs[1], depths[0], depths[1], poses[2], K, cfg),
+             pair_terms(imgs[1], imgs[2], depths[1], depths[2], poses[1], K, cfg),
+             pair_terms(imgs[2], imgs[1], depths[2], depths[1], poses[3], K, cfg)]
+    assert torch.allclose(t.photo, sum(p.photo for p in pairs))
+    assert torch.allclose(t.geometry, sum(p.geometry for p in pairs))
+    smooth = sum(losses.smoothness_loss(d, i) for d, i in zip(depths, imgs))
+    assert torch.allclose(t.smooth, smooth)
+    assert torch.allclose(t.total, t.photo + 0.1 * t.smooth + 0.5 * t.geometry)
+    assert [p.warp.img.shape for p in t.pairs] == [p.warp.img.shape for p in pairs]
+
+
+def test_official_guard_zeroes_small_images():
+    imgs, depths, poses, K = snippet(b=1, h=16, w=24)
+    t = library(imgs, depths, poses, K, LossConfig.official())
+    assert t.photo == 0 and t.geometry == 0 and t.smooth > 0
+    assert library(imgs, depths, poses, K, LossConfig()).photo > 0  # clean: no guard
+
+
+def test_consistent_depth_has_zero_inconsistency():
+    # a fronto-parallel plane seen by two cameras related by a pure translation along z
+    b, h, w = 1, 12, 16
+    K = torch.tensor([[10.0, 0, 7.5], [0, 10.0, 5.5], [0, 0, 1]])
+    T = torch.eye(4)[None].clone()
+    T[0, 2, 3] = -0.5  # target points are 0.5 m closer in the source camera
+    d_tgt, d_src = torch.full((b, 1, h, w), 3.0), torch.full((b, 1, h, w), 2.5)
+    terms = pair_terms(torch.rand(b, 3, h, w), torch.rand(b, 3, h, w), d_tgt, d_src, T, K,
+                       LossConfig(use_auto_mask=False))
+    valid = terms.warp.valid > 0
+    assert valid.sum() > 0 and terms.diff_depth[valid].abs().max() < 1e-6
+    assert terms.geometry.abs() < 1e-6
+    scaled = pair_terms(torch.rand(b, 3, h, w), torch.rand(b, 3, h, w), d_tgt, 1.05 * d_src, T, K,
+                        LossConfig(use_auto_mask=False))
+    assert torch.isclose(scaled.geometry, torch.tensor(0.05 / 2.05), atol=1e-5)  # |1-1.05|/(1+1.05)
+
+
+def test_switches_change_what_they_should():
+    imgs, depths, poses, K = snippet(h=16, w=24)
+    base = LossConfig(min_valid=0)
+    full = library(imgs, depths, poses, K, base)
+    no_geo = library(imgs, depths, poses, K, base.with_(w_geometry=0.0))
+    assert torch.equal(no_geo.photo, full.photo) and torch.allclose(no_geo.total, full.photo + 0.1 * full.smooth)
+    no_self = library(imgs, depths, poses, K, base.with_(use_self_mask=False))
+    assert no_self.photo > full.photo  # M_s ≤ 1 only ever lowers the photometric map
+    assert all(torch.equal(p.self_mask, torch.ones_like(p.self_mask)) for p in no_self.pairs)
+    no_auto = library(imgs, depths, poses, K, base.with_(use_auto_mask=False))
+    assert all(p.auto_mask is None and torch.equal(p.mask, p.warp.valid) for p in no_auto.pairs)
+    ncc = library(imgs, depths, poses, K, base.with_(structure="ncc"))
+    l1 = library(imgs, depths, poses, K, base.with_(use_ssim=False))
+    assert len({ncc.photo.item(), l1.photo.item(), full.photo.item()}) == 3
+
+
+def test_multi_scale_upsamples_and_sums():
+    imgs, depths, poses, K = snippet(h=16, w=24)
+    coarse = [F.avg_pool2d(d, 2) for d in depths]
+    cfg = LossConfig(min_valid=0, num_scales=2)
+    ms = library(imgs, [[d, c] for d, c in zip(depths, coarse)], poses, K, cfg)
+    up = [F.interpolate(c, (16, 24), mode="nearest") for c in coarse]
+    single = LossConfig(min_valid=0)
+    s0 = library(imgs, depths, poses, K, single)
+    s1 = library(imgs, up, poses, K, single)
+    assert len(ms.pairs) == 8
+    assert torch.allclose(ms.photo, s0.photo + s1.photo) and torch.allclose(ms.geometry, s0.geometry + s1.geometry)
+    assert torch.allclose(ms.smooth, s0.smooth)  # smoothness on the full-size depth only
+    one = library(imgs, [[d, c] for d, c in zip(depths, coarse)], poses, K, single)
+    assert torch.allclose(one.photo, s0.photo)  # num_scales=1 ignores the coarse scale
+
+
+def test_gradcheck_snippet_loss():
+    imgs, depths, poses, K = snippet(b=1, h=6, w=7, dtype=torch.float64, seed=1)
+    cfg = LossConfig(use_auto_mask=False, padding_mode="border")
+    def f(*xs):
+        return library(imgs, list(xs[:3]), list(xs[3:]), K, cfg).total
+    assert torch.autograd.gradcheck(f, tuple(depths + poses))
+
+
+@pytest.mark.parametrize("profile", ["clean", "official"])
+def test_robust_depths_masks_and_tiny_images(profile):
+    for h, w in ((2, 2), (3, 5), (32, 40)):
+        imgs, _, poses, K = snippet(b=1, h=h, w=w)
+        span = torch.logspace(-3, 4, h * w).reshape(1, 1, h, w)
+        depths = [span.clone().requires_grad_(), span.flip(-1).clone().requires_grad_(),
+                  torch.full_like(span, 1e4).requires_grad_()]
+        t = library(imgs, depths, poses, K, LossConfig(profile=profile))
+        t.total.backward()
+        assert torch.isfinite(t.total)
+        assert all(torch.isfinite(x.grad).all() for x in depths + poses if x.grad is not None)
+    # all-invalid: the sources see nothing of the target (10 km sideways)
+    imgs, depths, _, K = snippet(b=1, h=16, w=24)
+    far = [torch.tensor([[1e4, 0, 0, 0, 0, 0]], requires_grad=True) for _ in range(4)]
+    t = library(imgs, depths, far, K, LossConfig(profile=profile))
+    t.total.backward()
+    assert t.photo == 0 and t.geometry == 0
+    assert all(torch.isfinite(x.grad).all() for x in depths + far)
+
+
+class TestBadInput:
+    def test_config(self):
+        with pytest.raises(ValueError, match="LossConfig.w_smooth: expected a finite number ≥ 0, got -1"):
+            LossConfig(w_smooth=-1)
+        with pytest.raises(ValueError, match="LossConfig.profile: expected one of"):
+            LossConfig(profile="pl")
+        with pytest.raises(ValueError, match="LossConfig.num_scales"):
+            LossConfig(num_scales=0)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            LossConfig().w_photo = 2.0
+
+    def test_lists_and_shapes(self):
+        imgs, depths, poses, K = snippet(h=16, w=24)
+        with pytest.raises(ValueError, match=r"T_tgt_src: expected one entry per source image \(2\), got 1"):
+            snippet_loss(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]], poses[:2], poses[2:3], K)
+        with pytest.raises(ValueError, match="depth_tgt: expected a depth tensor or a non-empty list"):
+            snippet_loss(imgs[1], [imgs[0]], [], [depths[0]], poses[:1], poses[1:2], K)
+        with pytest.raises(ValueError, match=r"img_src: expected shape \(2,3,16,24\)"):
+            pair_terms(imgs[1], imgs[0][:1], depths[1], depths[0], poses[0], K)
+        with pytest.raises(ValueError, match="K: expected shape"):
+            pair_terms(imgs[1], imgs[0], depths[1], depths[0], poses[0], torch.eye(4))
+        with pytest.raises(ValueError, match="T_src_tgt: expected a pose of shape"):
+            pair_terms(imgs[1], imgs[0], depths[1], depths[0], torch.zeros(2, 3), K)
+        with pytest.raises(ValueError, match="depth_tgt: expected values > 0"):
+            pair_terms(imgs[1], imgs[0], -depths[1], depths[0], poses[0], K)
