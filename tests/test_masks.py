@@ -2,21 +2,15 @@
 import pytest
 import torch
 
-from scdepth_mini import auto_mask, geometry, pair_terms, self_discovered_mask, LossConfig
-from scdepth_mini.data import render_sequence
-
-
-def as_tensors(seq):
-    img = torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255
-    depth = torch.from_numpy(seq.depths).float()[:, None]
-    T_w_c = torch.from_numpy(seq.T_w_c)
-    return img, depth, T_w_c, torch.from_numpy(seq.K).float()
+from scdepth_mini import LossConfig, auto_mask, pair_terms, self_discovered_mask
+from scdepth_mini.data import render_sequence, sequence_tensors
 
 
 def gt_pair(seq, i, j, cfg=LossConfig()):
-    img, depth, T_w_c, K = as_tensors(seq)
-    T = (geometry.inverse_pose(T_w_c[j:j + 1]) @ T_w_c[i:i + 1]).float()
-    return pair_terms(img[i:i + 1], img[j:j + 1], depth[i:i + 1], depth[j:j + 1], T, K, cfg)
+    """Pair terms of target i ← source j with ground-truth depth and pose."""
+    st = sequence_tensors(seq)
+    return pair_terms(st.img[i:i + 1], st.img[j:j + 1], st.depth[i:i + 1], st.depth[j:j + 1],
+                      st.relative_pose(src=j, tgt=i), st.K, cfg)
 
 
 def test_self_mask_formula():

@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from scdepth_mini import geometry, inverse_warp, uv_to_grid
-from scdepth_mini.data import render_sequence
+from scdepth_mini.data import render_sequence, sequence_tensors
 
 
 def K_of(w, h, dtype=torch.float32):
@@ -63,12 +63,10 @@ def test_known_translation_shifts_image():
 def test_rendered_pair_reconstructs_target(scene, size, frames):
     seq = render_sequence(scene, 6, *size, seed=3, num_moving=1)
     i, j = frames  # target i, source j
-    img = torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255
-    depth = torch.from_numpy(seq.depths).float()[:, None]
-    T_w_c = torch.from_numpy(seq.T_w_c)
-    T_src_tgt = (geometry.inverse_pose(T_w_c[j:j + 1]) @ T_w_c[i:i + 1]).float()
-    res = inverse_warp(img[j:j + 1], depth[i:i + 1], T_src_tgt, torch.from_numpy(seq.K).float(),
-                       depth_src=depth[j:j + 1])
+    st = sequence_tensors(seq)
+    img, depth = st.img, st.depth
+    T_src_tgt = st.relative_pose(src=j, tgt=i)  # inverse_pose(T_w_src) @ T_w_tgt
+    res = inverse_warp(img[j:j + 1], depth[i:i + 1], T_src_tgt, st.K, depth_src=depth[j:j + 1])
     not_occluded = (res.depth_sampled - res.depth_computed).abs() < 0.01 * res.depth_computed
     static = torch.from_numpy(~seq.motion_masks[i] & ~seq.motion_masks[j])[None, None]
     keep = (res.valid > 0) & not_occluded & static
@@ -76,8 +74,7 @@ def test_rendered_pair_reconstructs_target(scene, size, frames):
     err = (res.img - img[i:i + 1]).abs().mean(1, keepdim=True)[keep].mean()
     assert err < 2 / 255, f"mean abs error {err * 255:.2f}/255"
     # the wrong direction (the inverse pose) does not reconstruct it
-    wrong = inverse_warp(img[j:j + 1], depth[i:i + 1], geometry.inverse_pose(T_src_tgt),
-                         torch.from_numpy(seq.K).float())
+    wrong = inverse_warp(img[j:j + 1], depth[i:i + 1], geometry.inverse_pose(T_src_tgt), st.K)
     ok = (wrong.valid > 0) & static
     assert (wrong.img - img[i:i + 1]).abs().mean(1, keepdim=True)[ok].mean() > 3 * err
 

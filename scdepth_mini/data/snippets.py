@@ -1,0 +1,123 @@
+"""3-frame training snippets and the authors' augmentation (layer 1, data/).
+
+A snippet is ``[I_{t-k}, I_t, I_{t+k}]``: the middle frame is the target, its neighbours at
+±k are the sources (SC-Depth §3.1). Augmentation follows the release (REFERENCE_FACTS §5):
+a horizontal flip with p = 0.5 of all frames together, then a random up-scale
+``x_s, y_s ~ U(1, 1.15)`` and a random crop back to H×W, with K updated to match. The two
+profiles differ only in how K follows: ``clean`` is exact for pixel centres at integers
+(flip ``cx' = W − 1 − cx``; resize ``c' = (c + 0.5)·s − 0.5`` with the realised ratio
+``s = new_size / size``); ``official`` keeps the release's ``cx' = W − cx`` and ``K[0] *= x_s``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import torch
+
+from scdepth_mini import geometry, validate
+
+MIRROR = torch.diag(torch.tensor([-1.0, 1.0, 1.0, 1.0], dtype=torch.float64))
+
+
+@dataclass(frozen=True)
+class Snippet:
+    """One training sample (no batch dimension; a DataLoader stacks them).
+
+    img_tgt (3,H,W) and imgs_src (S,3,H,W) float32 in [0, 1]; K (3,3) float32 pixels;
+    depth_tgt (1,H,W) ground-truth z-depth or None; T_src_tgt (S,4,4) ground-truth target →
+    source poses (float32) or None; index: the target frame's index in the video.
+    """
+    img_tgt: torch.Tensor
+    imgs_src: torch.Tensor
+    K: torch.Tensor
+    depth_tgt: "torch.Tensor | None"
+    T_src_tgt: "torch.Tensor | None"
+    index: int
+
+
+def augment(frames: np.ndarray, K: np.ndarray, rng: np.random.Generator, profile: str = "clean",
+            depth: "np.ndarray | None" = None, max_scale: float = 1.15):
+    """Flip / scale / crop a stack of frames together, updating K (the release's recipe).
+
+    Args: frames (F,H,W,3) uint8; K (3,3); rng; profile "clean" | "official";
+        depth (H,W) optional ground truth, resampled with nearest neighbours.
+    Returns: (frames (F,H,W,3), K (3,3) float64, depth or None, flipped: bool).
+    """
+    validate.choice("profile", profile, geometry.PROFILES)
+    n, h, w, _ = frames.shape
+    K = torch.from_numpy(np.asarray(K, dtype=np.float64))
+    flipped = bool(rng.random() < 0.5)
+    if flipped:
+        frames, K = frames[:, :, ::-1], geometry.flip_intrinsics(K, w, profile)
+        depth = None if depth is None else depth[:, ::-1]
+    xs, ys = rng.uniform(1, max_scale, size=2)
+    nh, nw = int(h * ys), int(w * xs)
+    frames = np.stack([cv2.resize(np.ascontiguousarray(f), (nw, nh), interpolation=cv2.INTER_LINEAR) for f in frames])
+    if depth is not None:
+        depth = cv2.resize(np.ascontiguousarray(depth), (nw, nh), interpolation=cv2.INTER_NEAREST)
+    sx, sy = (nw / w, nh / h) if profile == "clean" else (xs, ys)
+    K = geometry.scale_intrinsics(K, sx, sy, profile)
+    top, left = int(rng.integers(0, nh - h + 1)), int(rng.integers(0, nw - w + 1))
+    frames = frames[:, top:top + h, left:left + w]
+    depth = None if depth is None else depth[top:top + h, left:left + w]
+    return np.ascontiguousarray(frames), geometry.crop_intrinsics(K, left, top).numpy(), depth, flipped
+
+
+class SnippetDataset(torch.utils.data.Dataset):
+    """3-frame snippets from a rendered :class:`~scdepth_mini.data.Sequence` (or any object
+    with ``images`` (N,H,W,3) uint8, ``K`` (3,3) and optionally ``depths`` (N,H,W) and
+    ``T_w_c`` (N,4,4)).
+
+    Args: sequence; offset k (sources at t ± k); augment: apply :func:`augment`;
+        profile: how K follows the augmentation; seed: augmentation randomness (item i of
+        epoch e always gets the same draw, so runs are reproducible whatever the workers).
+    """
+
+    def __init__(self, sequence, offset: int = 1, augment: bool = False, profile: str = "clean", seed: int = 0):
+        n = len(sequence.images)
+        if not isinstance(offset, int) or offset < 1:
+            raise ValueError(f"offset: expected an int ≥ 1, got {offset!r}")
+        if n < 2 * offset + 1:
+            raise ValueError(f"sequence: expected at least {2 * offset + 1} frames for offset {offset}, got {n}")
+        validate.choice("profile", profile, geometry.PROFILES)
+        self.seq, self.offset, self.augment, self.profile, self.seed = sequence, offset, augment, profile, seed
+        self.epoch = 0
+        self.indices = list(range(offset, n - offset))
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getitem__(self, i: int) -> Snippet:
+        t, k = self.indices[i], self.offset
+        frames = np.stack([self.seq.images[t], self.seq.images[t - k], self.seq.images[t + k]])
+        depths = getattr(self.seq, "depths", None)
+        depth = None if depths is None else np.asarray(depths[t], dtype=np.float32)
+        K, flipped = np.asarray(self.seq.K, dtype=np.float64), False
+        if self.augment:
+            rng = np.random.default_rng([self.seed, self.epoch, i])
+            frames, K, depth, flipped = augment(frames, K, rng, self.profile, depth)
+        imgs = torch.from_numpy(frames).permute(0, 3, 1, 2).float() / 255
+        return Snippet(imgs[0], imgs[1:], torch.from_numpy(K).float(),
+                       None if depth is None else torch.from_numpy(np.ascontiguousarray(depth))[None],
+                       self._poses(t, flipped), t)
+
+    def _poses(self, t: int, flipped: bool) -> "torch.Tensor | None":
+        """Ground-truth T_src_tgt (2,4,4); a flip mirrors the scene: T' = M T M, M = diag(-1,1,1,1)."""
+        T_w_c = getattr(self.seq, "T_w_c", None)
+        if T_w_c is None:
+            return None
+        T = torch.from_numpy(np.asarray(T_w_c, dtype=np.float64))
+        k = self.offset
+        rel = torch.stack([geometry.inverse_pose(T[s:s + 1])[0] @ T[t] for s in (t - k, t + k)])
+        return (MIRROR @ rel @ MIRROR if flipped else rel).float()
+
+
+def collate(items: list[Snippet]) -> Snippet:
+    """Stack snippets into a batch: img_tgt (B,3,H,W), imgs_src (B,S,3,H,W), K (B,3,3), …"""
+    def stack(name):
+        values = [getattr(s, name) for s in items]
+        return None if any(v is None for v in values) else torch.stack(values)
+    return Snippet(stack("img_tgt"), stack("imgs_src"), stack("K"), stack("depth_tgt"),
+                   stack("T_src_tgt"), torch.tensor([s.index for s in items]))
