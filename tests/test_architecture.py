@@ -36,12 +36,15 @@ LAYERS = {
     "slam.optimize": 2,
     "slam.mapping": 2,
     "train": 3,
+    "checkpoint": 2,  # save / read / restore training state (torch only; used by train)
     "course": 3,
     "fusion": 3,
     "slam.system": 3,
     "slam.mono_vo": 3,
+    "demo": 3,  # the foundation demo: renders, runs the objective, draws with viz
     "slam": 3,  # slam/__init__.py re-exports the system
     "cli": 4,
+    "__main__": 4,  # `python -m scdepth_mini`: calls cli.main
     "__init__": 4,  # scdepth_mini/__init__.py: the notebook-facing re-exports
 }
 
@@ -57,8 +60,11 @@ ALLOWED: dict[str, set[str] | None] = {
     "objective": {"geometry", "warp", "masks", "losses"},
     "data": {"geometry"},
     "models": set(),  # torch only
+    # viz draws what layers 0-2 compute; nothing in layers 0-2 imports it (allowed_targets)
+    "viz": {u for u, layer in LAYERS.items() if layer <= 2 and u != "viz"},
     "course": {u for u, layer in LAYERS.items() if layer <= 3},  # the reference solutions
     "cli": None,
+    "__main__": {"cli"},
     "__init__": None,
 }
 
@@ -252,6 +258,8 @@ def test_checker_accepts_downward_imports(tmp_path):
         "slam/frame.py": "import numpy\n",
         "metrics/trajectory.py": "import numpy\n",
         "cli.py": "from .viz import plots\nfrom .train import train\n",
+        "demo.py": "from .viz import image_grid\nfrom .objective import snippet_loss\n",
+        "viz/plots.py": "from ..objective import LossTerms\nfrom ..warp import inverse_warp\nimport numpy\n",
     })
     problems = [m for p in module_files(root) for m in violations(p, root)]
     assert problems == []
@@ -266,6 +274,10 @@ def test_checker_accepts_downward_imports(tmp_path):
     ("losses.py", "import scdepth_mini.viz.plots\n", "may not import viz"),
     ("masks.py", "from scdepth_mini import inverse_warp\n", "package root"),
     ("slam/system.py", "from ..models import DepthNet\n", "slam.system (layer 3) may not import models"),
+    ("viz/grids.py", "from ..train import train\n", "viz (layer 2) may not import train"),
+    ("viz/grids.py", "from ..demo import run_foundation_demo\n", "viz (layer 2) may not import demo"),
+    ("objective.py", "from .viz import image_grid\n", "objective (layer 2) may not import viz"),
+    ("metrics/depth.py", "from ..viz.plots import image_grid\n", "may not import viz"),
     ("gadgets.py", "", "not in the layer table"),
 ])
 def test_checker_rejects_upward_imports(tmp_path, rel, text, expect):

@@ -1,0 +1,66 @@
+"""Checkpoints that hold their config (layer 3): save, read, restore for resuming.
+
+A checkpoint is one ``torch.save`` dict: format version, the TrainConfig as a dict, the
+step, both networks' state_dicts, the optimiser state, the loss history and validations.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+VERSION = 1
+RESUMABLE_CHANGES = {"steps", "val_every", "checkpoint_every", "device"}
+
+
+def save(out_dir: Path, cfg, depth_net, pose_net, optimizer, step: int, history, validation) -> Path:
+    """Write ``step_XXXXXX.pt`` and ``last.pt`` under out_dir; returns the step file's path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    state = {"version": VERSION, "config": cfg.to_dict(), "step": step,
+             "depth_net": depth_net.state_dict(), "pose_net": pose_net.state_dict(),
+             "optimizer": None if optimizer is None else optimizer.state_dict(),
+             "history": history, "validation": validation}
+    path = out_dir / f"step_{step:06d}.pt"
+    torch.save(state, path)
+    torch.save(state, out_dir / "last.pt")
+    return path
+
+
+def read(path) -> dict:
+    """The raw checkpoint dict; a clear error for a missing or foreign file."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint: no such file {path}")
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    if not isinstance(state, dict) or state.get("version") != VERSION or "config" not in state:
+        raise ValueError(f"checkpoint: {path} is not a scdepth_mini checkpoint (version {VERSION})")
+    return state
+
+
+def load_weights(net, weights, what: str, path) -> None:
+    """``net.load_state_dict(weights)`` with an error naming the checkpoint and architecture."""
+    try:
+        net.load_state_dict(weights)
+    except RuntimeError as e:  # missing/unexpected keys or shape mismatches
+        first = str(e).splitlines()[1] if len(str(e).splitlines()) > 1 else str(e)
+        raise ValueError(f"checkpoint: {path} does not match the requested {what} architecture "
+                         f"({first.strip()})") from None
+
+
+def restore(path, cfg, depth_net, pose_net, optimizer):
+    """Load a checkpoint into the given networks and optimiser to continue training.
+
+    Returns (step, history, validation). The checkpoint's config must equal ``cfg`` except
+    for the fields in RESUMABLE_CHANGES, else a ValueError lists the differences.
+    """
+    state = read(path)
+    saved, wanted = state["config"], cfg.to_dict()
+    diff = sorted(k for k in wanted if k not in RESUMABLE_CHANGES and saved.get(k) != wanted[k])
+    if diff:
+        details = ", ".join(f"{k}: checkpoint {saved.get(k)!r} vs requested {wanted[k]!r}" for k in diff)
+        raise ValueError(f"checkpoint: {path} was trained with another configuration ({details})")
+    load_weights(depth_net, state["depth_net"], f"DepthNet({cfg.encoder!r})", path)
+    load_weights(pose_net, state["pose_net"], f"PoseNet({cfg.pose_encoder!r})", path)
+    if optimizer is not None and state["optimizer"] is not None:
+        optimizer.load_state_dict(state["optimizer"])
+    return state["step"], list(state["history"]), list(state["validation"])

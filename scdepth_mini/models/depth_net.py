@@ -1,0 +1,124 @@
+"""DepthNet: ResNet encoder + monodepth2-style DispNet decoder (SC-Depth's depth network).
+
+REFERENCE_FACTS §4: ``num_ch_dec = [16, 32, 64, 128, 256]``; for i = 4..0:
+``upconv_i_0`` (ConvBlock in -> dec[i]), nearest upsample ×2, concatenate the skip
+``enc[i-1]`` if i > 0, ``upconv_i_1`` (ConvBlock -> dec[i]); disparity heads (reflection
+pad + 3×3 conv dec[s] -> 1, sigmoid) at scales s = 0..3, s = 0 full size.
+Depth = 1 / (10·sigmoid + 0.01) ∈ [1/10.01, 100] (§1).
+"""
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from scdepth_mini import validate
+from scdepth_mini.models.resnet import ResNetEncoder, load_torchvision_state_dict
+
+NUM_CH_DEC = (16, 32, 64, 128, 256)
+MAX_SCALES = 4
+DISP_ALPHA, DISP_BETA = 10.0, 0.01  # disp = alpha · sigmoid + beta
+
+
+def disp_to_depth(disp: torch.Tensor, alpha: float = DISP_ALPHA, beta: float = DISP_BETA) -> torch.Tensor:
+    """Map a sigmoid output to depth: ``depth = 1 / (alpha · disp + beta)``.
+
+    Args: disp (B,1,H,W) in [0, 1] (the decoder's sigmoid).
+    Returns: depth (B,1,H,W) in [1/(alpha+beta), 1/beta] = [1/10.01, 100] by default.
+
+    >>> disp_to_depth(torch.tensor([0.0, 1.0])).tolist()  # doctest: +ELLIPSIS
+    [100.0..., 0.0999...]
+    """
+    return 1.0 / (alpha * disp + beta)
+
+
+def conv_block(cin: int, cout: int) -> nn.Sequential:
+    """ConvBlock: reflection pad 1 + 3×3 conv (with bias) + ELU; (B,cin,H,W) -> (B,cout,H,W)."""
+    return nn.Sequential(nn.ReflectionPad2d(1), nn.Conv2d(cin, cout, 3), nn.ELU(inplace=True))
+
+
+def disp_head(cin: int) -> nn.Sequential:
+    """Disparity head: reflection pad 1 + 3×3 conv -> 1 channel (sigmoid applied in forward)."""
+    return nn.Sequential(nn.ReflectionPad2d(1), nn.Conv2d(cin, 1, 3))
+
+
+class DispDecoder(nn.Module):
+    """The DispNet decoder: 5 encoder features -> sigmoid disparities at ``num_scales`` scales.
+
+    Args:
+        num_ch_enc: the encoder's 5 channel counts, e.g. [64,64,128,256,512].
+        num_scales: heads at scales 0..num_scales-1 (only those are built, so every
+            parameter is used; ``num_scales=4`` is the full reference decoder).
+
+    ``forward(feats)``: feats = 5 tensors (B,enc[i],H/2^(i+1),W/2^(i+1)) -> list of
+    ``num_scales`` tensors (B,1,H/2^s,W/2^s) in [0, 1], full size first.
+    """
+
+    def __init__(self, num_ch_enc: list[int], num_scales: int = 1):
+        super().__init__()
+        self.num_ch_enc, self.num_scales = list(num_ch_enc), num_scales
+        dec, enc = NUM_CH_DEC, self.num_ch_enc
+        self.convs = nn.ModuleDict()
+        for i in range(4, -1, -1):
+            cin = enc[-1] if i == 4 else dec[i + 1]
+            self.convs[f"upconv_{i}_0"] = conv_block(cin, dec[i])
+            self.convs[f"upconv_{i}_1"] = conv_block(dec[i] + (enc[i - 1] if i > 0 else 0), dec[i])
+        for s in range(num_scales):
+            self.convs[f"dispconv_{s}"] = disp_head(dec[s])
+
+    def forward(self, feats: list[torch.Tensor]) -> list[torch.Tensor]:
+        x = feats[-1]  # (B,enc[4],H/32,W/32)
+        disps: list[torch.Tensor] = [None] * self.num_scales  # type: ignore[list-item]
+        for i in range(4, -1, -1):
+            x = self.convs[f"upconv_{i}_0"](x)
+            x = F.interpolate(x, scale_factor=2.0, mode="nearest")  # (B,dec[i],H/2^i,W/2^i)
+            if i > 0:
+                x = torch.cat([x, feats[i - 1]], 1)
+            x = self.convs[f"upconv_{i}_1"](x)
+            if i < self.num_scales:
+                disps[i] = torch.sigmoid(self.convs[f"dispconv_{i}"](x))  # (B,1,H/2^i,W/2^i)
+        return disps
+
+
+class DepthNet(nn.Module):
+    """SC-Depth's depth network: image -> z-depth.
+
+    Args:
+        encoder: ``"resnet18"`` (the paper's KITTI/NYU model), ``"resnet50"`` or ``"tiny"``.
+        num_scales: 1 (SC-Depth: a single full-resolution output) up to 4 (the
+            multi-scale ablation).
+        pretrained_state_dict: optional torchvision ResNet ``state_dict`` or ``.pth`` path
+            for the encoder (see :func:`load_torchvision_state_dict`); nothing is downloaded.
+
+    ``forward(img)``: img (B,3,H,W), the normalised image ``(x - 0.45) / 0.225`` with x in
+    [0, 1], H and W divisible by 32. Returns depth (B,1,H,W) in [1/10.01, 100] when
+    ``num_scales == 1``, else a list of ``num_scales`` depths (B,1,H/2^s,W/2^s), full size first.
+    """
+
+    def __init__(self, encoder: str = "resnet18", num_scales: int = 1,
+                 pretrained_state_dict: "Mapping[str, torch.Tensor] | str | os.PathLike | None" = None):
+        super().__init__()
+        validate.choice("num_scales", num_scales, list(range(1, MAX_SCALES + 1)))
+        self.num_scales = num_scales
+        self.encoder = ResNetEncoder(encoder, in_channels=3)
+        if pretrained_state_dict is not None:
+            load_torchvision_state_dict(self.encoder, pretrained_state_dict)
+        self.decoder = DispDecoder(self.encoder.num_ch_enc, num_scales)
+
+    def forward(self, img: torch.Tensor) -> "torch.Tensor | list[torch.Tensor]":
+        check_divisible("img", img, channels=3)
+        depths = [disp_to_depth(d) for d in self.decoder(self.encoder(img))]
+        return depths[0] if self.num_scales == 1 else depths
+
+
+def check_divisible(name: str, img: torch.Tensor, channels: int, factor: int = 32) -> None:
+    """Check that ``img`` is (B,channels,H,W) with H and W divisible by ``factor`` (the
+    encoder's total stride, so skips and upsampled features line up)."""
+    validate.tensor(name, img, (None, channels, None, None))
+    h, w = img.shape[-2:]
+    if h % factor or w % factor:
+        raise ValueError(f"{name}: expected H and W divisible by {factor}, got {tuple(img.shape)}; "
+                         f"resize or crop to e.g. {max(factor, h // factor * factor)}x{max(factor, w // factor * factor)}")

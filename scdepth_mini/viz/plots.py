@@ -1,0 +1,174 @@
+"""Image grids of RGB frames, depth maps, masks and error maps (matplotlib object API).
+
+A panel is ``(title, array, kind)`` or ``(title, array, kind, options)``:
+
+============  ===================  =====================================================
+kind          array                shown as
+============  ===================  =====================================================
+``"rgb"``     (3,H,W) or (H,W,3)   the colours; floats are clipped to [0, 1], uint8 as is
+``"depth"``   (H,W) or (1,H,W)     inverse depth in ``magma`` (near = bright); the colour
+                                   bar is labelled in metres
+``"mask"``    (H,W) or (1,H,W)     ``gray`` with vmin 0, vmax 1 (white = kept)
+``"error"``   (H,W) or (C,H,W)     channel mean in ``viridis``, vmin 0, vmax = 99th
+                                   percentile unless given; with a colour bar
+============  ===================  =====================================================
+
+``options`` may set ``vmin``/``vmax`` (for ``"depth"``: the nearest/farthest depth in
+metres) and ``cmap``; a ``None`` panel leaves its slot empty. Nothing here picks a
+backend: the figures are plain ``matplotlib.figure.Figure`` objects.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
+
+KINDS = ("rgb", "depth", "mask", "error")
+DEPTH_TICKS = (0.5, 0.75, 1, 1.5, 2, 2.5, 3, 4, 5, 7, 10, 15, 20, 30, 50, 80, 100)  # metres, on depth colour bars
+CMAPS = {"depth": "magma", "mask": "gray", "error": "viridis"}
+Panel = "tuple[str, Any, str] | tuple[str, Any, str, dict] | None"
+
+
+def to_numpy_image(x) -> np.ndarray:
+    """A tensor or array image as a numpy array ready for ``imshow``.
+
+    Args: x of shape (3,H,W), (H,W,3), (1,H,W), (H,W,1) or (H,W); a leading batch
+        dimension of size 1 is dropped too, e.g. (1,3,H,W). Torch tensors are detached
+        and moved to the CPU.
+    Returns: (H,W,3) for colour, (H,W) for one channel; uint8 stays uint8, everything
+        else becomes float32. Channel-first wins when the first axis is 1 or 3.
+    """
+    if hasattr(x, "detach"):  # a torch tensor; viz does not need to import torch for this
+        x = x.detach().cpu().numpy()
+    a = np.asarray(x)
+    if a.ndim == 4 and a.shape[0] == 1:
+        a = a[0]
+    if a.ndim == 3 and a.shape[0] in (1, 3):
+        a = np.moveaxis(a, 0, -1)  # (C,H,W) -> (H,W,C)
+    if a.ndim == 3 and a.shape[-1] == 1:
+        a = a[..., 0]
+    if a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[-1] != 3):
+        raise ValueError(f"x: expected an image of shape (3,H,W), (H,W,3), (1,H,W) or (H,W), "
+                         f"got {tuple(np.shape(x))}")
+    return a if a.dtype == np.uint8 else a.astype(np.float32)
+
+
+def _single_channel(title: str, a: np.ndarray, kind: str) -> np.ndarray:
+    if a.ndim == 3:
+        if kind != "error":
+            raise ValueError(f"panel {title!r}: expected a one-channel (H,W) map for kind "
+                             f"{kind!r}, got shape {a.shape}")
+        a = a.mean(-1)  # (H,W,C) -> (H,W): per-pixel channel mean
+    return a.astype(np.float32)
+
+
+def _depth_ticks(near: float, far: float) -> "list[float] | None":
+    """Inverse-depth positions of the round depths in [near, far], at least 18% of the bar apart."""
+    span, kept = 1.0 / near - 1.0 / far, []
+    for d in DEPTH_TICKS:
+        if near <= d <= far and (not kept or kept[-1] - 1.0 / d >= 0.18 * span):
+            kept.append(1.0 / d)
+    return kept or None
+
+
+def _colorbar(fig: Figure, ax, im, **kwargs):
+    """A thin colour bar beside ``ax`` exactly as tall as the image (an inset axes)."""
+    cax = ax.inset_axes([1.02, 0.0, 0.025, 1.0])
+    return fig.colorbar(im, cax=cax, **kwargs)
+
+
+def _draw(fig: Figure, ax, title: str, array, kind: str, opts: dict) -> None:
+    """Draw one panel on ``ax`` (and its colour bar, for every kind but rgb)."""
+    a = to_numpy_image(array)
+    ax.set_title(title, fontsize=9)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if kind == "rgb":
+        if a.ndim == 2:
+            a = np.repeat(a[..., None], 3, -1)
+        ax.imshow(a if a.dtype == np.uint8 else np.clip(a, 0, 1), interpolation="nearest")
+        return
+    a = _single_channel(title, a, kind)
+    cmap = opts.get("cmap", CMAPS[kind])
+    finite = a[np.isfinite(a)]
+    if kind == "depth":
+        positive = finite[finite > 0]
+        near = opts.get("vmin", float(positive.min()) if positive.size else 1.0)
+        far = opts.get("vmax", float(positive.max()) if positive.size else 1.0)
+        inv = np.where(a > 0, 1.0 / np.maximum(a, 1e-12), 0.0)  # (H,W) inverse depth
+        im = ax.imshow(inv, cmap=cmap, vmin=1.0 / far, vmax=1.0 / near, interpolation="nearest")
+        ticks = _depth_ticks(near, far)
+        bar = _colorbar(fig, ax, im, ticks=ticks)
+        bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{1 / v:.3g}" if v > 0 else "inf"))
+        bar.set_label("depth (m)", fontsize=7)
+    elif kind == "mask":
+        im = ax.imshow(a, cmap=cmap, vmin=opts.get("vmin", 0.0), vmax=opts.get("vmax", 1.0),
+                       interpolation="nearest")
+        bar = _colorbar(fig, ax, im, ticks=[0, 0.5, 1])
+    else:
+        vmax = opts.get("vmax", float(np.percentile(finite, 99)) if finite.size else 1.0)
+        vmin = opts.get("vmin", 0.0)
+        im = ax.imshow(a, cmap=cmap, vmin=vmin, vmax=max(vmax, vmin + 1e-6), interpolation="nearest")
+        bar = _colorbar(fig, ax, im)
+    bar.ax.tick_params(labelsize=7)
+
+
+def _check_panel(i: int, panel) -> tuple[str, Any, str, dict]:
+    if not isinstance(panel, (tuple, list)) or len(panel) not in (3, 4):
+        raise ValueError(f"panels[{i}]: expected (title, array, kind) or (title, array, kind, options), "
+                         f"got {type(panel).__name__}")
+    title, array, kind, *rest = panel
+    if kind not in KINDS:
+        raise ValueError(f"kind: expected one of {KINDS} (panels[{i}], {title!r}), got {kind!r}")
+    return str(title), array, kind, dict(rest[0]) if rest else {}
+
+
+def image_grid(panels: Sequence[Panel], ncols: int = 4, *, panel_size: tuple[float, float] = (4.0, 2.2),
+               figsize: "tuple[float, float] | None" = None, dpi: float = 110,
+               title: "str | None" = None) -> Figure:
+    """A figure with one image panel per entry of ``panels``, row-major, ``ncols`` wide.
+
+    Args:
+        panels: ``(title, array, kind[, options])`` tuples (see the module docstring for
+            the shapes each kind accepts) or ``None`` for an empty slot.
+        ncols: panels per row; the number of rows is ``ceil(len(panels) / ncols)``.
+        panel_size: inches per panel, used when ``figsize`` is None.
+        figsize, dpi: the figure's size in inches and resolution.
+        title: optional figure title.
+    Returns: a ``matplotlib.figure.Figure`` (constrained layout) with one image axes per
+        non-empty panel, plus a colour-bar axes for each depth, mask and error panel.
+    Raises: ValueError naming ``kind`` for an unknown kind, ``ncols`` for ncols < 1.
+    """
+    if not isinstance(ncols, int) or ncols < 1:
+        raise ValueError(f"ncols: expected an int >= 1, got {ncols!r}")
+    checked = [None if p is None else _check_panel(i, p) for i, p in enumerate(panels)]
+    if not checked:
+        raise ValueError("panels: expected at least one panel, got none")
+    ncols = min(ncols, len(checked))
+    nrows = -(-len(checked) // ncols)
+    if figsize is None:
+        figsize = (ncols * panel_size[0], nrows * panel_size[1])
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    for i, panel in enumerate(checked):
+        if panel is None:
+            continue
+        ax = fig.add_subplot(nrows, ncols, i + 1)
+        _draw(fig, ax, panel[0], panel[1], panel[2], panel[3])
+    if title:
+        fig.suptitle(title, fontsize=12)
+    return fig
+
+
+def save_figure(fig: Figure, path, dpi: "float | None" = None) -> Path:
+    """Write ``fig`` to ``path`` (format from the suffix), creating missing folders.
+
+    The image is ``figsize · dpi`` pixels (no tight bounding box, so the size is known).
+    Returns the path as a ``Path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi if dpi is not None else fig.dpi)
+    return path
