@@ -290,3 +290,9 @@ def test_same_seed_same_weights():
     for make in (lambda: DepthNet("tiny", num_scales=4), lambda: PoseNet("tiny")):
         a, b = weights(make), weights(make)
         assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_too_small_input_is_a_clear_error():
+    # 32 px gives a 1-pixel bottleneck that the decoder's reflection padding cannot pad
+    with pytest.raises(ValueError, match=r"img: expected H and W divisible by 32 .*at least 64"):
+        DepthNet("tiny")(torch.zeros(1, 3, 32, 96))

@@ -116,9 +116,11 @@ class DepthNet(nn.Module):
 
 def check_divisible(name: str, img: torch.Tensor, channels: int, factor: int = 32) -> None:
     """Check that ``img`` is (B,channels,H,W) with H and W divisible by ``factor`` (the
-    encoder's total stride, so skips and upsampled features line up)."""
+    encoder's total stride, so skips and upsampled features line up) and at least
+    2·factor (the decoder's reflection padding needs a 2×2 bottleneck)."""
     validate.tensor(name, img, (None, channels, None, None))
     h, w = img.shape[-2:]
-    if h % factor or w % factor:
+    if h % factor or w % factor or min(h, w) < 2 * factor:
         raise ValueError(f"{name}: expected H and W divisible by {factor}, got {tuple(img.shape)}; "
-                         f"resize or crop to e.g. {max(factor, h // factor * factor)}x{max(factor, w // factor * factor)}")
+                         f"(and at least {2 * factor}); resize or crop to e.g. "
+                         f"{max(2 * factor, h // factor * factor)}x{max(2 * factor, w // factor * factor)}")

@@ -1,0 +1,222 @@
+"""Training SC-Depth on 3-frame snippets (layer 3; the only module that reads a TrainConfig).
+
+One step, as in the authors' release: DepthNet on the target and on each source frame,
+PoseNet in both directions for each source (``T_src_tgt`` and the second pass
+``T_tgt_src``), then :func:`~scdepth_mini.losses.snippet_loss` on the normalised images,
+one Adam step. Batches are drawn in a fixed order from ``(seed, epoch)``, every
+augmentation draw from ``(seed, epoch, item)``, so a run resumed from a checkpoint ends with
+the same weights, bit for bit, as one that never stopped.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import torch
+from tqdm.auto import tqdm
+
+import scdepth_mini.checkpoint as ckpt
+from scdepth_mini.data import SCENES, normalize, render_sequence
+from scdepth_mini.data.snippets import SnippetDataset, collate
+from scdepth_mini.objective import LossConfig, snippet_loss
+from scdepth_mini.metrics import depth_errors
+from scdepth_mini.models import DepthNet, PoseNet
+
+CHECKPOINT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run depends on; saved inside every checkpoint."""
+    scene: str = "corridor"          # synthetic scene to train on ("corridor" | "room")
+    height: int = 64                 # image size; multiples of 32, at least 64
+    width: int = 224
+    train_frames: int = 120          # frames rendered for training (seed `seed`)
+    val_frames: int = 24             # held-out frames (another seed) for validation
+    offset: int = 1                  # sources at t ± offset
+    num_moving: int = 1              # independently moving objects in the scene
+    encoder: str = "tiny"            # DepthNet encoder: "tiny" | "resnet18" | "resnet50"
+    pose_encoder: str = "tiny"       # PoseNet encoder: "tiny" | "resnet18"
+    batch_size: int = 4
+    lr: float = 1e-4                 # Adam, betas (0.9, 0.999) as the authors
+    steps: int = 200                 # optimiser steps in total
+    augment: bool = True             # flip + scale + crop (the release's augmentation)
+    loss: LossConfig = field(default_factory=LossConfig)
+    val_every: int = 100             # steps between validations (0: only at the end)
+    checkpoint_every: int = 0        # steps between checkpoints (0: only at the end)
+    seed: int = 0
+    device: str = "cpu"              # "cpu" | "cuda" | "auto"
+
+    def __post_init__(self):
+        if self.scene not in SCENES:
+            raise ValueError(f"TrainConfig.scene: expected one of {list(SCENES)}, got {self.scene!r}")
+        for name in ("height", "width"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or value < 64 or value % 32:
+                raise ValueError(f"TrainConfig.{name}: expected a multiple of 32 (≥ 64), got {value!r}")
+        for name in ("train_frames", "val_frames", "batch_size", "steps", "offset"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise ValueError(f"TrainConfig.{name}: expected an int ≥ 1, got {getattr(self, name)!r}")
+        if not (isinstance(self.lr, float) and math.isfinite(self.lr) and self.lr > 0):
+            raise ValueError(f"TrainConfig.lr: expected a positive float, got {self.lr!r}")
+        if self.device not in ("cpu", "cuda", "auto"):
+            raise ValueError(f"TrainConfig.device: expected 'cpu', 'cuda' or 'auto', got {self.device!r}")
+
+    @classmethod
+    def preset(cls, name: str, **overrides) -> "TrainConfig":
+        """Named settings: "cpu-tiny" (CI), "cpu-small" (a laptop), "paper" (the authors')."""
+        if name not in PRESETS:
+            raise ValueError(f"preset: expected one of {list(PRESETS)}, got {name!r}")
+        return replace(cls(**PRESETS[name]), **overrides)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrainConfig":
+        d = dict(d)
+        d["loss"] = LossConfig(**d.get("loss", {}))
+        return cls(**d)
+
+
+PRESETS = {
+    "cpu-tiny": dict(height=64, width=224, train_frames=40, val_frames=12, steps=20, batch_size=2, val_every=0),
+    "cpu-small": dict(height=128, width=416, train_frames=300, val_frames=40, steps=3000, batch_size=4),
+    "paper": dict(height=256, width=832, train_frames=2000, val_frames=200, encoder="resnet18",
+                  pose_encoder="resnet18", batch_size=4, steps=200_000, val_every=1000,
+                  checkpoint_every=1000, loss=LossConfig.official()),
+}
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """depth_net, pose_net (eval mode); history: one dict of loss terms per step;
+    validation: list of (step, metrics dict); checkpoint: path of the last checkpoint or None."""
+    depth_net: DepthNet
+    pose_net: PoseNet
+    config: TrainConfig
+    history: list
+    validation: list
+    checkpoint: "Path | None"
+    seconds: float
+
+
+def resolve_device(name: str) -> torch.device:
+    """"auto" picks CUDA when available; "cuda" without a GPU is a clear error."""
+    if name == "auto":
+        name = "cuda" if torch.cuda.is_available() else "cpu"
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device: 'cuda' was requested but no CUDA device is available; use 'cpu' or 'auto'")
+    return torch.device(name)
+
+
+def build_networks(cfg: TrainConfig, device: torch.device) -> tuple[DepthNet, PoseNet]:
+    """Fresh networks for ``cfg``, initialised from ``cfg.seed``."""
+    torch.manual_seed(cfg.seed)
+    return (DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales).to(device),
+            PoseNet(cfg.pose_encoder).to(device))
+
+
+def datasets(cfg: TrainConfig) -> tuple[SnippetDataset, object]:
+    """The training snippets (seed ``cfg.seed``) and the held-out sequence (seed + 1000)."""
+    h, w = cfg.height, cfg.width
+    train_seq = render_sequence(cfg.scene, cfg.train_frames, h, w, seed=cfg.seed, num_moving=cfg.num_moving)
+    val_seq = render_sequence(cfg.scene, cfg.val_frames, h, w, seed=cfg.seed + 1000, num_moving=cfg.num_moving)
+    return SnippetDataset(train_seq, cfg.offset, cfg.augment, cfg.loss.profile, cfg.seed), val_seq
+
+
+def batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:
+    """Item indices of optimiser step ``step``: a permutation per epoch from (seed, epoch)."""
+    per_epoch = max(n // batch_size, 1)
+    epoch, k = divmod(step, per_epoch)
+    order = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 100_003 + epoch)).tolist()
+    order = (order * math.ceil(batch_size / n)) if n < batch_size else order
+    return order[k * batch_size:(k + 1) * batch_size]
+
+
+def predict(depth_net: DepthNet, img: torch.Tensor):
+    """Depth for [0,1] images (B,3,H,W): the network sees the release's normalised colours."""
+    return depth_net(normalize(img))
+
+
+def train_step(depth_net, pose_net, batch, cfg: TrainConfig, optimizer, device) -> dict:
+    """One Adam step on a collated batch; returns the loss terms as floats."""
+    img_tgt = normalize(batch.img_tgt.to(device))
+    srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
+    K = batch.K.to(device)
+    depth_tgt = depth_net(img_tgt)
+    depths_src = [depth_net(src) for src in srcs]
+    poses = [pose_net(img_tgt, src) for src in srcs]       # T_src_tgt
+    poses_inv = [pose_net(src, img_tgt) for src in srcs]   # T_tgt_src (a second pass)
+    terms = snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, K, cfg.loss)
+    optimizer.zero_grad(set_to_none=True)
+    terms.total.backward()
+    optimizer.step()
+    return {k: float(getattr(terms, k).detach()) for k in ("total", "photo", "geometry", "smooth")}
+
+
+@torch.no_grad()
+def validate_depth(depth_net: DepthNet, seq, device, batch_size: int = 8) -> dict:
+    """AbsRel, δ1, … (paper protocol, median scaling) of ``depth_net`` on a rendered sequence."""
+    was_training = depth_net.training
+    depth_net.eval()
+    imgs = torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255
+    preds = []
+    for i in range(0, len(imgs), batch_size):
+        out = predict(depth_net, imgs[i:i + batch_size].to(device))
+        preds.append((out[0] if isinstance(out, list) else out).cpu())
+    depth_net.train(was_training)
+    dataset = "kitti" if seq.scene == "corridor" else "nyu"
+    err = depth_errors(torch.from_numpy(seq.depths)[:, None], torch.cat(preds), dataset=dataset, protocol="paper")
+    return {"abs_rel": err.abs_rel, "sq_rel": err.sq_rel, "rmse": err.rmse, "a1": err.a1}
+
+
+def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | Path | None" = None,
+          progress: bool = True) -> TrainResult:
+    """Train DepthNet and PoseNet on the configured synthetic scene.
+
+    ``out_dir``: where checkpoints go (``step_XXXXXX.pt`` and ``last.pt``); ``resume``: a
+    checkpoint to continue from (its config must match ``cfg`` except ``steps``).
+    """
+    device = resolve_device(cfg.device)
+    depth_net, pose_net = build_networks(cfg, device)
+    params = list(depth_net.parameters()) + list(pose_net.parameters())
+    optimizer = torch.optim.Adam(params, lr=cfg.lr, betas=(0.9, 0.999))
+    start, history, validation = 0, [], []
+    if resume is not None:
+        start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer)
+    data, val_seq = datasets(cfg)
+    out = Path(out_dir) if out_dir is not None else None
+    t0, last = time.perf_counter(), None
+    bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not progress, desc="train")
+    depth_net.train(), pose_net.train()
+    for step in bar:
+        data.epoch = step // max(len(data) // cfg.batch_size, 1)
+        batch = collate([data[i] for i in batch_indices(len(data), cfg.batch_size, cfg.seed, step)])
+        history.append(train_step(depth_net, pose_net, batch, cfg, optimizer, device))
+        bar.set_postfix({k: f"{v:.3f}" for k, v in history[-1].items()})
+        done = step + 1
+        if (cfg.val_every and done % cfg.val_every == 0) or done == cfg.steps:
+            validation.append((done, validate_depth(depth_net, val_seq, device)))
+        if out is not None and ((cfg.checkpoint_every and done % cfg.checkpoint_every == 0) or done == cfg.steps):
+            last = ckpt.save(out, cfg, depth_net, pose_net, optimizer, done, history, validation)
+    depth_net.eval(), pose_net.eval()
+    return TrainResult(depth_net, pose_net, cfg, history, validation, last, time.perf_counter() - t0)
+
+
+def load_checkpoint(path, device: str = "cpu", encoder: "str | None" = None):
+    """(DepthNet, PoseNet, TrainConfig) in eval mode from a checkpoint file.
+
+    ``encoder``: the DepthNet encoder the caller expects; a different one is a clear error.
+    """
+    state = ckpt.read(path)
+    cfg = TrainConfig.from_dict(state["config"])
+    if encoder is not None and encoder != cfg.encoder:
+        raise ValueError(f"checkpoint: {path} holds a DepthNet with encoder {cfg.encoder!r}, "
+                         f"not the requested {encoder!r}")
+    depth_net, pose_net = DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales), PoseNet(cfg.pose_encoder)
+    ckpt.load_weights(depth_net, state["depth_net"], f"DepthNet({cfg.encoder!r})", path)
+    ckpt.load_weights(pose_net, state["pose_net"], f"PoseNet({cfg.pose_encoder!r})", path)
+    return depth_net.to(device).eval(), pose_net.to(device).eval(), cfg

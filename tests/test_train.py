@@ -1,0 +1,66 @@
+"""train.py / checkpoint.py: config checks, batch order, bit-for-bit resume, checkpoint errors."""
+import pytest
+import torch
+
+from scdepth_mini.train import TrainConfig, batch_indices, load_checkpoint, resolve_device, train
+
+
+def tiny(**kw):
+    base = dict(height=64, width=96, train_frames=8, val_frames=4, steps=4, batch_size=2,
+                val_every=0, num_moving=0)
+    return TrainConfig.preset("cpu-tiny", **{**base, **kw})
+
+
+def weights(net):
+    return {k: v.clone() for k, v in net.state_dict().items()}
+
+
+def test_config_checks_and_presets():
+    assert TrainConfig.preset("paper").encoder == "resnet18" and TrainConfig.preset("paper").loss.profile == "official"
+    assert TrainConfig.preset("cpu-tiny", steps=3).steps == 3
+    with pytest.raises(ValueError, match="preset: expected one of"):
+        TrainConfig.preset("gpu-huge")
+    with pytest.raises(ValueError, match="TrainConfig.height: expected a multiple of 32"):
+        TrainConfig(height=100)
+    with pytest.raises(ValueError, match="TrainConfig.scene: expected one of"):
+        TrainConfig(scene="kitti")
+    cfg = tiny()
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_batch_order_is_a_permutation_per_epoch():
+    seen = sum((batch_indices(10, 2, seed=3, step=s) for s in range(5)), [])
+    assert sorted(seen) == list(range(10))
+    assert batch_indices(10, 2, 3, 7) == batch_indices(10, 2, 3, 7)
+    assert batch_indices(10, 2, 3, 5) != batch_indices(10, 2, 4, 5)
+
+
+def test_resume_is_bit_for_bit(tmp_path):
+    straight = train(tiny(), progress=False)
+    train(tiny(steps=2), out_dir=tmp_path / "a", progress=False)
+    resumed = train(tiny(), out_dir=tmp_path / "b", resume=tmp_path / "a" / "last.pt", progress=False)
+    for a, b in ((straight.depth_net, resumed.depth_net), (straight.pose_net, resumed.pose_net)):
+        wa, wb = weights(a), weights(b)
+        assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    assert [h["total"] for h in straight.history] == [h["total"] for h in resumed.history]
+    assert straight.validation[-1][0] == 4 and "abs_rel" in straight.validation[-1][1]
+
+
+def test_checkpoint_round_trip_and_mismatch(tmp_path):
+    res = train(tiny(steps=1), out_dir=tmp_path, progress=False)
+    depth_net, pose_net, cfg = load_checkpoint(res.checkpoint)
+    assert cfg == tiny(steps=1) and not depth_net.training
+    assert all(torch.equal(a, b) for a, b in zip(depth_net.state_dict().values(), res.depth_net.state_dict().values()))
+    with pytest.raises(ValueError, match="encoder 'tiny', not the requested 'resnet18'"):
+        load_checkpoint(res.checkpoint, encoder="resnet18")
+    with pytest.raises(ValueError, match="trained with another configuration.*encoder"):
+        train(tiny(encoder="resnet18", steps=2), resume=res.checkpoint, progress=False)
+    with pytest.raises(FileNotFoundError, match="checkpoint: no such file"):
+        load_checkpoint(tmp_path / "missing.pt")
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks the no-GPU message")
+def test_cuda_without_gpu_is_a_clear_error():
+    with pytest.raises(ValueError, match="no CUDA device is available"):
+        resolve_device("cuda")
+    assert resolve_device("auto").type == "cpu"
