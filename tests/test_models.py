@@ -191,7 +191,7 @@ def test_depth_net_multi_scale_outputs(num_scales):
 
 def test_depth_net_rejects_bad_input():
     net = DepthNet("tiny")
-    with pytest.raises(ValueError, match=r"img: expected H and W divisible by 32, got \(1, 3, 64, 100\)"):
+    with pytest.raises(ValueError, match=r"img: expected H and W divisible by 32 and at least 64, got \(1, 3, 64, 100\)"):
         net(torch.randn(1, 3, 64, 100))
     with pytest.raises(ValueError, match="img"):
         net(torch.randn(1, 1, 64, 64))
@@ -252,7 +252,7 @@ def test_pose_net_rejects_bad_input():
     x = torch.randn(1, 3, 64, 64)
     with pytest.raises(ValueError, match="img_src: expected the shape of img_tgt"):
         net(x, torch.randn(2, 3, 64, 64))
-    with pytest.raises(ValueError, match=r"img_tgt: expected H and W divisible by 32, got \(1, 3, 64, 48\)"):
+    with pytest.raises(ValueError, match=r"img_tgt: expected H and W divisible by 32 and at least 64, got \(1, 3, 64, 48\)"):
         net(torch.randn(1, 3, 64, 48), torch.randn(1, 3, 64, 48))
     with pytest.raises(ValueError, match="encoder"):
         PoseNet("resnet50")
@@ -294,5 +294,5 @@ def test_same_seed_same_weights():
 
 def test_too_small_input_is_a_clear_error():
     # 32 px gives a 1-pixel bottleneck that the decoder's reflection padding cannot pad
-    with pytest.raises(ValueError, match=r"img: expected H and W divisible by 32 .*at least 64"):
+    with pytest.raises(ValueError, match=r"img: expected H and W divisible by 32 and at least 64, got \(1, 3, 32, 96\)"):
         DepthNet("tiny")(torch.zeros(1, 3, 32, 96))

@@ -121,6 +121,6 @@ def check_divisible(name: str, img: torch.Tensor, channels: int, factor: int = 3
     validate.tensor(name, img, (None, channels, None, None))
     h, w = img.shape[-2:]
     if h % factor or w % factor or min(h, w) < 2 * factor:
-        raise ValueError(f"{name}: expected H and W divisible by {factor}, got {tuple(img.shape)}; "
-                         f"(and at least {2 * factor}); resize or crop to e.g. "
+        raise ValueError(f"{name}: expected H and W divisible by {factor} and at least {2 * factor}, "
+                         f"got {tuple(img.shape)}; resize or crop to e.g. "
                          f"{max(2 * factor, h // factor * factor)}x{max(2 * factor, w // factor * factor)}")
