@@ -38,6 +38,8 @@ def main() -> None:
         fps = median_fps(scene, height, width, args.frames, args.repeats)
         results[f"{scene}_fps_{height}x{width}"] = round(fps, 1)
         print(f"{scene:9s} {height}x{width}: {fps:7.1f} frames/s (median of {args.repeats} x {args.frames} frames)")
+    results["_meta"] = {"title": "Renderer, 1 moving object, 2 CPU threads",
+                        "targets": {"corridor_fps_128x416": "≥ 30"}}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"wrote {args.out}")
