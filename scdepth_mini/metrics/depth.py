@@ -26,6 +26,7 @@ import torch
 import torch.nn.functional as F
 
 from scdepth_mini import validate
+from scdepth_mini.metrics.arrays import as_float64
 
 MAX_DEPTH = {"kitti": 80.0, "nyu": 10.0}  # metres, per dataset
 PROTOCOLS = ("paper", "train")
@@ -209,17 +210,11 @@ def _max_depth(dataset: str, max_depth: "float | None") -> float:
 
 def _as_depth(name: str, x) -> torch.Tensor:
     """A depth batch as a float64 CPU tensor (B,1,H,W), from (B,1,H,W) or (B,H,W)."""
-    if isinstance(x, np.ndarray):
-        x = torch.from_numpy(np.ascontiguousarray(x))  # negative strides (flips) too
-    if not isinstance(x, torch.Tensor):
-        raise TypeError(f"{name}: expected a torch.Tensor or numpy array, got {type(x).__name__}")
-    if x.dtype == torch.bool or x.is_complex():
-        raise TypeError(f"{name}: expected real depth values, got dtype {x.dtype}")
+    x = as_float64(name, x, "depth values")
     if x.dim() == 3:
         x = x.unsqueeze(1)
     if x.dim() != 4 or x.shape[1] != 1 or x.shape[0] == 0:
         raise ValueError(f"{name}: expected shape (B,1,H,W) or (B,H,W) with B ≥ 1, got {tuple(x.shape)}")
-    x = x.detach().to("cpu", torch.float64)
     if not torch.isfinite(x).all():
         raise ValueError(f"{name}: expected finite values, got {int((~torch.isfinite(x)).sum())} non-finite")
     if (x < 0).any():

@@ -18,6 +18,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from scdepth_mini import geometry
+from scdepth_mini.metrics.arrays import as_float64
 
 
 @dataclass(frozen=True)
@@ -115,13 +116,7 @@ def depth_consistency(depth_i, depth_j, K, T_i_j, threshold: float, stride: int 
 
 def _as_tensor(name: str, x) -> torch.Tensor:
     """A real array/tensor as a float64 CPU tensor."""
-    if isinstance(x, np.ndarray):
-        x = torch.from_numpy(np.ascontiguousarray(x))  # negative strides (flips) too
-    if not isinstance(x, torch.Tensor):
-        raise TypeError(f"{name}: expected a numpy array or torch.Tensor, got {type(x).__name__}")
-    if x.dtype == torch.bool or x.is_complex():
-        raise TypeError(f"{name}: expected real values, got dtype {x.dtype}")
-    return x.detach().to("cpu", torch.float64)
+    return as_float64(name, x)
 
 
 def _points(name: str, x) -> np.ndarray:
