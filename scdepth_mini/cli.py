@@ -3,10 +3,14 @@
 Subcommands:
     demo   render a synthetic snippet, evaluate every SC-Depth loss term and mask with
            ground-truth depth and pose, write a figure and a metrics JSON to --out.
+    train  train DepthNet + PoseNet on a synthetic scene from a preset (with ablation
+           switches); checkpoints and a history JSON go to --out.
+    eval   evaluate a checkpoint's depth on a held-out sequence; prints a table, writes JSON.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import re
 import sys
 
@@ -54,7 +58,95 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--profile", choices=PROFILES, default="clean",
                       help="loss profile for the main and perturbed cases (default: clean)")
     demo.set_defaults(func=_demo)
+    _add_train(sub)
+    _add_eval(sub)
     return parser
+
+
+def _add_train(sub) -> None:
+    from scdepth_mini.train import PRESETS
+    p = sub.add_parser("train", help="train DepthNet and PoseNet on a synthetic scene",
+                       description="Train from a preset; options override it. Checkpoints go to --out.")
+    p.add_argument("--preset", choices=list(PRESETS), default="cpu-tiny")
+    p.add_argument("--out", required=True, help="folder for checkpoints and history.json")
+    p.add_argument("--resume", default=None, help="checkpoint to continue from")
+    p.add_argument("--scene", choices=SCENES)
+    p.add_argument("--size", type=parse_size, metavar="HxW", help="multiples of 32, at least 64")
+    p.add_argument("--steps", type=int)
+    p.add_argument("--batch-size", type=int)
+    p.add_argument("--lr", type=float)
+    p.add_argument("--encoder", choices=("tiny", "resnet18", "resnet50"))
+    p.add_argument("--seed", type=non_negative_int)
+    p.add_argument("--device", choices=("cpu", "cuda", "auto"))
+    p.add_argument("--profile", choices=PROFILES, help="loss and augmentation profile")
+    p.add_argument("--no-geometry", action="store_true", help="ablation: w_geometry = 0 (no L_G)")
+    p.add_argument("--no-self-mask", action="store_true", help="ablation: no M_s")
+    p.add_argument("--no-auto-mask", action="store_true", help="ablation: no M_a")
+    p.add_argument("--ncc", action="store_true", help="ablation: NCC instead of SSIM")
+    p.add_argument("--num-scales", type=int, help="ablation: multi-scale loss (1-4)")
+    p.set_defaults(func=_train)
+
+
+def _add_eval(sub) -> None:
+    p = sub.add_parser("eval", help="depth errors and scale consistency of a checkpoint")
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--scene", choices=SCENES, help="default: the checkpoint's training scene")
+    p.add_argument("--frames", type=int, default=40)
+    p.add_argument("--seed", type=non_negative_int, default=1000, help="held-out sequence seed (default 1000)")
+    p.add_argument("--json", default=None, help="write the figures here too")
+    p.set_defaults(func=_eval)
+
+
+def _train_config(args: argparse.Namespace):
+    from scdepth_mini.train import TrainConfig
+    over = {k: v for k, v in dict(scene=args.scene, steps=args.steps, batch_size=args.batch_size, lr=args.lr,
+                                  encoder=args.encoder, seed=args.seed, device=args.device).items() if v is not None}
+    if args.size:
+        over["height"], over["width"] = args.size
+    cfg = TrainConfig.preset(args.preset, **over)
+    loss = {k: v for k, v in dict(profile=args.profile, num_scales=args.num_scales).items() if v is not None}
+    loss.update({"w_geometry": 0.0} if args.no_geometry else {})
+    loss.update({"use_self_mask": False} if args.no_self_mask else {})
+    loss.update({"use_auto_mask": False} if args.no_auto_mask else {})
+    loss.update({"structure": "ncc"} if args.ncc else {})
+    return dataclasses.replace(cfg, loss=cfg.loss.with_(**loss)) if loss else cfg
+
+
+def _train(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+    from scdepth_mini.train import train
+    try:
+        cfg = _train_config(args)
+        result = train(cfg, out_dir=args.out, resume=args.resume)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"scdepth-mini train: error: {e}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    (out / "history.json").write_text(json.dumps({"config": cfg.to_dict(), "history": result.history,
+                                                  "validation": result.validation, "seconds": result.seconds}))
+    step, metrics = result.validation[-1]
+    print(f"step {step}: " + ", ".join(f"{k} {v:.4f}" for k, v in metrics.items()))
+    print(f"{result.seconds:.1f} s; checkpoint {result.checkpoint}")
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    import json
+    from scdepth_mini.evaluate import evaluate_checkpoint
+    try:
+        ev = evaluate_checkpoint(args.checkpoint, args.scene, args.frames, args.seed)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"scdepth-mini eval: error: {e}", file=sys.stderr)
+        return 2
+    print(f"{ev.scene}, {ev.frames} frames (seed {ev.seed}), paper protocol, median scaling")
+    for k, v in ev.to_dict().items():
+        if isinstance(v, float):
+            print(f"  {k:<13}{v:8.4f}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(ev.to_dict(), f, indent=1)
+    return 0
 
 
 def _demo(args: argparse.Namespace) -> int:

@@ -136,9 +136,18 @@ def batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:
     return order[k * batch_size:(k + 1) * batch_size]
 
 
-def predict(depth_net: DepthNet, img: torch.Tensor):
-    """Depth for [0,1] images (B,3,H,W): the network sees the release's normalised colours."""
-    return depth_net(normalize(img))
+@torch.no_grad()
+def predict_depths(depth_net: DepthNet, images: torch.Tensor, batch_size: int = 8) -> torch.Tensor:
+    """Full-size depth (N,1,H,W) for [0,1] images (N,3,H,W); the network sees the release's
+    normalised colours. Runs in eval mode and restores the previous mode."""
+    was_training, device = depth_net.training, next(depth_net.parameters()).device
+    depth_net.eval()
+    out = []
+    for i in range(0, len(images), batch_size):
+        d = depth_net(normalize(images[i:i + batch_size].to(device)))
+        out.append((d[0] if isinstance(d, list) else d).cpu())
+    depth_net.train(was_training)
+    return torch.cat(out)
 
 
 def train_step(depth_net, pose_net, batch, cfg: TrainConfig, optimizer, device) -> dict:
@@ -157,19 +166,11 @@ def train_step(depth_net, pose_net, batch, cfg: TrainConfig, optimizer, device) 
     return {k: float(getattr(terms, k).detach()) for k in ("total", "photo", "geometry", "smooth")}
 
 
-@torch.no_grad()
-def validate_depth(depth_net: DepthNet, seq, device, batch_size: int = 8) -> dict:
+def validate_depth(depth_net: DepthNet, seq) -> dict:
     """AbsRel, δ1, … (paper protocol, median scaling) of ``depth_net`` on a rendered sequence."""
-    was_training = depth_net.training
-    depth_net.eval()
-    imgs = torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255
-    preds = []
-    for i in range(0, len(imgs), batch_size):
-        out = predict(depth_net, imgs[i:i + batch_size].to(device))
-        preds.append((out[0] if isinstance(out, list) else out).cpu())
-    depth_net.train(was_training)
+    pred = predict_depths(depth_net, torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255)
     dataset = "kitti" if seq.scene == "corridor" else "nyu"
-    err = depth_errors(torch.from_numpy(seq.depths)[:, None], torch.cat(preds), dataset=dataset, protocol="paper")
+    err = depth_errors(torch.from_numpy(seq.depths)[:, None], pred, dataset=dataset, protocol="paper")
     return {"abs_rel": err.abs_rel, "sq_rel": err.sq_rel, "rmse": err.rmse, "a1": err.a1}
 
 
@@ -199,7 +200,7 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
         bar.set_postfix({k: f"{v:.3f}" for k, v in history[-1].items()})
         done = step + 1
         if (cfg.val_every and done % cfg.val_every == 0) or done == cfg.steps:
-            validation.append((done, validate_depth(depth_net, val_seq, device)))
+            validation.append((done, validate_depth(depth_net, val_seq)))
         if out is not None and ((cfg.checkpoint_every and done % cfg.checkpoint_every == 0) or done == cfg.steps):
             last = ckpt.save(out, cfg, depth_net, pose_net, optimizer, done, history, validation)
     depth_net.eval(), pose_net.eval()

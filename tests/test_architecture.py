@@ -36,6 +36,7 @@ LAYERS = {
     "slam.optimize": 2,
     "slam.mapping": 2,
     "train": 3,
+    "evaluate": 3,  # scdepth-mini eval: a checkpoint on a held-out sequence (uses train's loader)
     "checkpoint": 2,  # save / read / restore training state (torch only; used by train)
     "course": 3,
     "fusion": 3,
@@ -63,6 +64,8 @@ ALLOWED: dict[str, set[str] | None] = {
     # viz draws what layers 0-2 compute; nothing in layers 0-2 imports it (allowed_targets)
     "viz": {u for u, layer in LAYERS.items() if layer <= 2 and u != "viz"},
     "course": {u for u, layer in LAYERS.items() if layer <= 3},  # the reference solutions
+    # evaluate loads checkpoints and predicts depth exactly as training does (train's functions)
+    "evaluate": {u for u, layer in LAYERS.items() if layer <= 2} | {"train"},
     "cli": None,
     "__main__": {"cli"},
     "__init__": None,

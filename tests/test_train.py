@@ -64,3 +64,20 @@ def test_cuda_without_gpu_is_a_clear_error():
     with pytest.raises(ValueError, match="no CUDA device is available"):
         resolve_device("cuda")
     assert resolve_device("auto").type == "cpu"
+
+
+def test_cli_train_then_eval(tmp_path, capsys):
+    from scdepth_mini import cli
+    args = ["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "2",
+            "--no-geometry", "--ncc", "--seed", "1"]
+    assert cli.main(args) == 0
+    _, _, cfg = load_checkpoint(tmp_path / "last.pt")
+    assert cfg.loss.w_geometry == 0 and cfg.loss.structure == "ncc" and cfg.steps == 2 and cfg.seed == 1
+    assert "abs_rel" in capsys.readouterr().out
+    out_json = tmp_path / "eval.json"
+    assert cli.main(["eval", "--checkpoint", str(tmp_path / "last.pt"), "--frames", "4", "--json", str(out_json)]) == 0
+    import json
+    figures = json.loads(out_json.read_text())
+    assert 0 < figures["abs_rel"] < 10 and 0 <= figures["a1"] <= 1 and figures["frames"] == 4
+    assert cli.main(["train", "--out", str(tmp_path), "--size", "50x96"]) == 2
+    assert "multiple of 32" in capsys.readouterr().err
