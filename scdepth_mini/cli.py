@@ -84,6 +84,7 @@ def _add_train(sub) -> None:
     p.add_argument("--no-auto-mask", action="store_true", help="ablation: no M_a")
     p.add_argument("--ncc", action="store_true", help="ablation: NCC instead of SSIM")
     p.add_argument("--num-scales", type=int, help="ablation: multi-scale loss (1-4)")
+    p.add_argument("--rectify", choices=("orb", "gt"), help="weak rectification of the sources (Table 4 WR)")
     p.set_defaults(func=_train)
 
 
@@ -100,7 +101,8 @@ def _add_eval(sub) -> None:
 def _train_config(args: argparse.Namespace):
     from scdepth_mini.train import TrainConfig
     over = {k: v for k, v in dict(scene=args.scene, steps=args.steps, batch_size=args.batch_size, lr=args.lr,
-                                  encoder=args.encoder, seed=args.seed, device=args.device).items() if v is not None}
+                                  encoder=args.encoder, seed=args.seed, device=args.device,
+                                  rectify=args.rectify).items() if v is not None}
     if args.size:
         over["height"], over["width"] = args.size
     cfg = TrainConfig.preset(args.preset, **over)

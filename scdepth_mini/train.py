@@ -18,6 +18,7 @@ import torch
 from tqdm.auto import tqdm
 
 import scdepth_mini.checkpoint as ckpt
+import scdepth_mini.distributed as distributed
 from scdepth_mini.data import SCENES, normalize, render_sequence
 from scdepth_mini.data.snippets import SnippetDataset, collate
 from scdepth_mini.objective import LossConfig, snippet_loss
@@ -43,6 +44,7 @@ class TrainConfig:
     lr: float = 1e-4                 # Adam, betas (0.9, 0.999) as the authors
     steps: int = 200                 # optimiser steps in total
     augment: bool = True             # flip + scale + crop (the release's augmentation)
+    rectify: "str | None" = None     # weak rectification of the sources: None | "orb" | "gt" (Table 4 "WR")
     loss: LossConfig = field(default_factory=LossConfig)
     val_every: int = 100             # steps between validations (0: only at the end)
     checkpoint_every: int = 0        # steps between checkpoints (0: only at the end)
@@ -61,6 +63,8 @@ class TrainConfig:
                 raise ValueError(f"TrainConfig.{name}: expected an int ≥ 1, got {getattr(self, name)!r}")
         if not (isinstance(self.lr, float) and math.isfinite(self.lr) and self.lr > 0):
             raise ValueError(f"TrainConfig.lr: expected a positive float, got {self.lr!r}")
+        if self.rectify not in (None, "orb", "gt"):
+            raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.device not in ("cpu", "cuda", "auto"):
             raise ValueError(f"TrainConfig.device: expected 'cpu', 'cuda' or 'auto', got {self.device!r}")
 
@@ -124,7 +128,7 @@ def datasets(cfg: TrainConfig) -> tuple[SnippetDataset, object]:
     h, w = cfg.height, cfg.width
     train_seq = render_sequence(cfg.scene, cfg.train_frames, h, w, seed=cfg.seed, num_moving=cfg.num_moving)
     val_seq = render_sequence(cfg.scene, cfg.val_frames, h, w, seed=cfg.seed + 1000, num_moving=cfg.num_moving)
-    return SnippetDataset(train_seq, cfg.offset, cfg.augment, cfg.loss.profile, cfg.seed), val_seq
+    return SnippetDataset(train_seq, cfg.offset, cfg.augment, cfg.loss.profile, cfg.seed, cfg.rectify), val_seq
 
 
 def batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:
@@ -150,16 +154,32 @@ def predict_depths(depth_net: DepthNet, images: torch.Tensor, batch_size: int = 
     return torch.cat(out)
 
 
-def train_step(depth_net, pose_net, batch, cfg: TrainConfig, optimizer, device) -> dict:
+class SnippetModel(torch.nn.Module):
+    """Both networks behind one forward (so DDP sees one forward per backward).
+
+    forward(img_tgt (B,3,H,W), imgs_src list of (B,3,H,W), normalised) → (depth_tgt,
+    depths_src, poses, poses_inv): DepthNet on every frame, PoseNet both ways per source,
+    each call separate as in the release (BatchNorm statistics per frame).
+    """
+
+    def __init__(self, depth_net: DepthNet, pose_net: PoseNet):
+        super().__init__()
+        self.depth_net, self.pose_net = depth_net, pose_net
+
+    def forward(self, img_tgt, imgs_src):
+        depth_tgt = self.depth_net(img_tgt)
+        depths_src = [self.depth_net(src) for src in imgs_src]
+        poses = [self.pose_net(img_tgt, src) for src in imgs_src]      # T_src_tgt
+        poses_inv = [self.pose_net(src, img_tgt) for src in imgs_src]  # T_tgt_src (a second pass)
+        return depth_tgt, depths_src, poses, poses_inv
+
+
+def train_step(model, batch, cfg: TrainConfig, optimizer, device) -> dict:
     """One Adam step on a collated batch; returns the loss terms as floats."""
     img_tgt = normalize(batch.img_tgt.to(device))
     srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
-    K = batch.K.to(device)
-    depth_tgt = depth_net(img_tgt)
-    depths_src = [depth_net(src) for src in srcs]
-    poses = [pose_net(img_tgt, src) for src in srcs]       # T_src_tgt
-    poses_inv = [pose_net(src, img_tgt) for src in srcs]   # T_tgt_src (a second pass)
-    terms = snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, K, cfg.loss)
+    depth_tgt, depths_src, poses, poses_inv = model(img_tgt, srcs)
+    terms = snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), cfg.loss)
     optimizer.zero_grad(set_to_none=True)
     terms.total.backward()
     optimizer.step()
@@ -179,31 +199,36 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
     """Train DepthNet and PoseNet on the configured synthetic scene.
 
     ``out_dir``: where checkpoints go (``step_XXXXXX.pt`` and ``last.pt``); ``resume``: a
-    checkpoint to continue from (its config must match ``cfg`` except ``steps``).
+    checkpoint to continue from (its config must match ``cfg`` except ``steps``). Under
+    torchrun each process trains on its slice of every batch; rank 0 validates and saves.
     """
-    device = resolve_device(cfg.device)
+    world, device = distributed.setup(resolve_device(cfg.device))
     depth_net, pose_net = build_networks(cfg, device)
-    params = list(depth_net.parameters()) + list(pose_net.parameters())
-    optimizer = torch.optim.Adam(params, lr=cfg.lr, betas=(0.9, 0.999))
+    optimizer = torch.optim.Adam(list(depth_net.parameters()) + list(pose_net.parameters()),
+                                 lr=cfg.lr, betas=(0.9, 0.999))
     start, history, validation = 0, [], []
     if resume is not None:
         start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer)
+    model = distributed.wrap(SnippetModel(depth_net, pose_net), world, device)
     data, val_seq = datasets(cfg)
-    out = Path(out_dir) if out_dir is not None else None
+    out = Path(out_dir) if out_dir is not None and world.is_main else None
     t0, last = time.perf_counter(), None
-    bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not progress, desc="train")
-    depth_net.train(), pose_net.train()
+    bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not (progress and world.is_main),
+               desc="train")
+    model.train()
     for step in bar:
         data.epoch = step // max(len(data) // cfg.batch_size, 1)
-        batch = collate([data[i] for i in batch_indices(len(data), cfg.batch_size, cfg.seed, step)])
-        history.append(train_step(depth_net, pose_net, batch, cfg, optimizer, device))
+        items = distributed.shard(batch_indices(len(data), cfg.batch_size, cfg.seed, step), world)
+        terms = train_step(model, collate([data[i] for i in items]), cfg, optimizer, device)
+        history.append(distributed.mean_over_ranks(terms, world, device))
         bar.set_postfix({k: f"{v:.3f}" for k, v in history[-1].items()})
         done = step + 1
-        if (cfg.val_every and done % cfg.val_every == 0) or done == cfg.steps:
+        if world.is_main and ((cfg.val_every and done % cfg.val_every == 0) or done == cfg.steps):
             validation.append((done, validate_depth(depth_net, val_seq)))
         if out is not None and ((cfg.checkpoint_every and done % cfg.checkpoint_every == 0) or done == cfg.steps):
             last = ckpt.save(out, cfg, depth_net, pose_net, optimizer, done, history, validation)
-    depth_net.eval(), pose_net.eval()
+    distributed.barrier(world)
+    model.eval()
     return TrainResult(depth_net, pose_net, cfg, history, validation, last, time.perf_counter() - t0)
 
 

@@ -37,6 +37,7 @@ LAYERS = {
     "slam.mapping": 2,
     "train": 3,
     "evaluate": 3,  # scdepth-mini eval: a checkpoint on a held-out sequence (uses train's loader)
+    "distributed": 2,  # DDP set-up for torchrun (torch only)
     "checkpoint": 2,  # save / read / restore training state (torch only; used by train)
     "course": 3,
     "fusion": 3,

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from scdepth_mini import geometry, validate
+from scdepth_mini.data.rectify import ROTATION_SOURCES, derotated_poses, rectified_sources
 
 MIRROR = torch.diag(torch.tensor([-1.0, 1.0, 1.0, 1.0], dtype=torch.float64))
 
@@ -72,17 +73,26 @@ class SnippetDataset(torch.utils.data.Dataset):
 
     Args: sequence; offset k (sources at t ± k); augment: apply :func:`augment`;
         profile: how K follows the augmentation; seed: augmentation randomness (item i of
-        epoch e always gets the same draw, so runs are reproducible whatever the workers).
+        epoch e always gets the same draw, so runs are reproducible whatever the workers);
+        rectify: None, "orb" or "gt": weak rectification (the paper's Table 4 "WR") —
+        each source is derotated towards the target before augmentation (rotation
+        estimated from ORB matches, or the ground truth), and ``T_src_tgt`` becomes the
+        remaining motion. Estimated rotations are computed once per pair and kept.
     """
 
-    def __init__(self, sequence, offset: int = 1, augment: bool = False, profile: str = "clean", seed: int = 0):
+    def __init__(self, sequence, offset: int = 1, augment: bool = False, profile: str = "clean", seed: int = 0,
+                 rectify: "str | None" = None):
         n = len(sequence.images)
         if not isinstance(offset, int) or offset < 1:
             raise ValueError(f"offset: expected an int ≥ 1, got {offset!r}")
         if n < 2 * offset + 1:
             raise ValueError(f"sequence: expected at least {2 * offset + 1} frames for offset {offset}, got {n}")
         validate.choice("profile", profile, geometry.PROFILES)
+        validate.choice("rectify", rectify, (None, *ROTATION_SOURCES))
+        if rectify == "gt" and getattr(sequence, "T_w_c", None) is None:
+            raise ValueError("rectify: 'gt' needs sequence.T_w_c (ground-truth poses); this one has none, use 'orb'")
         self.seq, self.offset, self.augment, self.profile, self.seed = sequence, offset, augment, profile, seed
+        self.rectify, self._rectified = rectify, {}
         self.epoch = 0
         self.indices = list(range(offset, n - offset))
 
@@ -91,7 +101,8 @@ class SnippetDataset(torch.utils.data.Dataset):
 
     def __getitem__(self, i: int) -> Snippet:
         t, k = self.indices[i], self.offset
-        frames = np.stack([self.seq.images[t], self.seq.images[t - k], self.seq.images[t + k]])
+        srcs, R = self._sources(t)
+        frames = np.concatenate([np.asarray(self.seq.images[t])[None], srcs])
         depths = getattr(self.seq, "depths", None)
         depth = None if depths is None else np.asarray(depths[t], dtype=np.float32)
         K, flipped = np.asarray(self.seq.K, dtype=np.float64), False
@@ -101,16 +112,27 @@ class SnippetDataset(torch.utils.data.Dataset):
         imgs = torch.from_numpy(frames).permute(0, 3, 1, 2).float() / 255
         return Snippet(imgs[0], imgs[1:], torch.from_numpy(K).float(),
                        None if depth is None else torch.from_numpy(np.ascontiguousarray(depth))[None],
-                       self._poses(t, flipped), t)
+                       self._poses(t, flipped, R), t)
 
-    def _poses(self, t: int, flipped: bool) -> "torch.Tensor | None":
-        """Ground-truth T_src_tgt (2,4,4); a flip mirrors the scene: T' = M T M, M = diag(-1,1,1,1)."""
+    def _sources(self, t: int) -> tuple[np.ndarray, "np.ndarray | None"]:
+        """Source frames (2,H,W,3) uint8 of target t, derotated when rectifying, and the R used."""
+        pair = (t - self.offset, t + self.offset)
+        if self.rectify is None:
+            return np.stack([self.seq.images[s] for s in pair]), None
+        if t not in self._rectified:
+            self._rectified[t] = rectified_sources(self.seq, t, pair, self.rectify)
+        return self._rectified[t]
+
+    def _poses(self, t: int, flipped: bool, R: "np.ndarray | None" = None) -> "torch.Tensor | None":
+        """Ground-truth T_src_tgt (2,4,4) (the motion left after derotation by R, if any); a
+        flip mirrors the scene: T' = M T M, M = diag(-1,1,1,1)."""
         T_w_c = getattr(self.seq, "T_w_c", None)
         if T_w_c is None:
             return None
         T = torch.from_numpy(np.asarray(T_w_c, dtype=np.float64))
         k = self.offset
         rel = torch.stack([geometry.inverse_pose(T[s:s + 1])[0] @ T[t] for s in (t - k, t + k)])
+        rel = rel if R is None else derotated_poses(rel, torch.from_numpy(R))
         return (MIRROR @ rel @ MIRROR if flipped else rel).float()
 
 
