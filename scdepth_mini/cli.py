@@ -124,6 +124,8 @@ def _train(args: argparse.Namespace) -> int:
     except (ValueError, FileNotFoundError) as e:
         print(f"scdepth-mini train: error: {e}", file=sys.stderr)
         return 2
+    if not result.validation:  # a non-main torchrun rank: rank 0 reports and saves
+        return 0
     out = Path(args.out)
     (out / "history.json").write_text(json.dumps({"config": cfg.to_dict(), "history": result.history,
                                                   "validation": result.validation, "seconds": result.seconds}))
