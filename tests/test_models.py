@@ -201,9 +201,8 @@ def test_depth_net_rejects_bad_input():
         DepthNet("resnet34")
 
 
-def dispnet_decoder_count(enc, num_scales):
+def dispnet_decoder_count(enc, num_scales, dec=(16, 32, 64, 128, 256)):
     """The DispNet decoder's parameters by hand: ConvBlock 3×3 = cin·cout·9 + cout."""
-    dec = [16, 32, 64, 128, 256]
     total = 0
     for i in range(4, -1, -1):
         cin0 = enc[4] if i == 4 else dec[i + 1]
@@ -222,8 +221,8 @@ def test_dispnet_decoder_parameter_count():
     net = DepthNet("resnet18")  # SC-Depth's single-scale model: only the full-size head
     assert count_parameters(net.decoder) == dispnet_decoder_count(r18, 1) == 3_150_705
     assert count_parameters(net) == 11_176_512 + 3_150_705
-    tiny = DepthNet("tiny", num_scales=4)
-    assert count_parameters(tiny.decoder) == dispnet_decoder_count([16, 16, 32, 64, 128], 4)
+    tiny = DepthNet("tiny", num_scales=4)  # the tiny model's decoder is narrower: 16, 24, 32, 64, 128
+    assert count_parameters(tiny.decoder) == dispnet_decoder_count([16, 16, 32, 64, 128], 4, (16, 24, 32, 64, 128))
 
 
 # --- PoseNet ---------------------------------------------------------------------------

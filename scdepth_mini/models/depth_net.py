@@ -19,6 +19,9 @@ from scdepth_mini import validate
 from scdepth_mini.models.resnet import ResNetEncoder, load_torchvision_state_dict
 
 NUM_CH_DEC = (16, 32, 64, 128, 256)
+# the tiny encoder (widths 16..128) gets a decoder of matching width, so the whole
+# DepthNet stays small enough to ship (~0.9 M parameters instead of ~2 M)
+NUM_CH_DEC_TINY = (16, 24, 32, 64, 128)
 MAX_SCALES = 4
 DISP_ALPHA, DISP_BETA = 10.0, 0.01  # disp = alpha · sigmoid + beta
 
@@ -57,10 +60,10 @@ class DispDecoder(nn.Module):
     ``num_scales`` tensors (B,1,H/2^s,W/2^s) in [0, 1], full size first.
     """
 
-    def __init__(self, num_ch_enc: list[int], num_scales: int = 1):
+    def __init__(self, num_ch_enc: list[int], num_scales: int = 1, num_ch_dec=NUM_CH_DEC):
         super().__init__()
         self.num_ch_enc, self.num_scales = list(num_ch_enc), num_scales
-        dec, enc = NUM_CH_DEC, self.num_ch_enc
+        dec, enc = tuple(num_ch_dec), self.num_ch_enc
         self.convs = nn.ModuleDict()
         for i in range(4, -1, -1):
             cin = enc[-1] if i == 4 else dec[i + 1]
@@ -106,7 +109,8 @@ class DepthNet(nn.Module):
         self.encoder = ResNetEncoder(encoder, in_channels=3)
         if pretrained_state_dict is not None:
             load_torchvision_state_dict(self.encoder, pretrained_state_dict)
-        self.decoder = DispDecoder(self.encoder.num_ch_enc, num_scales)
+        self.decoder = DispDecoder(self.encoder.num_ch_enc, num_scales,
+                                   NUM_CH_DEC_TINY if encoder == "tiny" else NUM_CH_DEC)
 
     def forward(self, img: torch.Tensor) -> "torch.Tensor | list[torch.Tensor]":
         check_divisible("img", img, channels=3)
