@@ -1,7 +1,9 @@
 """Evaluate a trained checkpoint on a held-out synthetic sequence (layer 3).
 
-Depth errors with the paper protocol (median scaling per image, SC-Depth Table 1 style)
-and the scale consistency of those per-image scales over the video.
+Depth errors with the paper protocol (median scaling per image, SC-Depth Table 1 style),
+the scale consistency of those per-image scales over the video, and the depth consistency
+of the paper's Table 5: for every adjacent pair, predicted depth + PoseNet's relative pose,
+one point cloud registered onto the other (Open3D's evaluate_registration semantics).
 """
 from __future__ import annotations
 
@@ -9,8 +11,9 @@ from dataclasses import dataclass
 
 import torch
 
-from scdepth_mini.data import render_sequence
-from scdepth_mini.metrics import depth_errors, scale_consistency
+from scdepth_mini.data import normalize, render_sequence
+from scdepth_mini.geometry import pose_vec_to_mat
+from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
 from scdepth_mini.train import load_checkpoint, predict_depths
 
 ERROR_NAMES = ("abs_rel", "sq_rel", "rmse", "rmse_log", "log10", "a1", "a2", "a3")
@@ -26,17 +29,41 @@ class Evaluation:
     errors: dict
     scale_median: float
     scale_std: float
+    consistency: dict
 
     def to_dict(self) -> dict:
         return {"scene": self.scene, "frames": self.frames, "seed": self.seed, **self.errors,
-                "scale_median": self.scale_median, "scale_std": self.scale_std}
+                "scale_median": self.scale_median, "scale_std": self.scale_std, **self.consistency}
+
+
+@torch.no_grad()
+def video_consistency(pred: torch.Tensor, pose_net, images: torch.Tensor, K: torch.Tensor,
+                      rel_threshold: float = 0.02, stride: int = 2) -> dict:
+    """Mean registration fitness / inlier RMSE / #correspondences over adjacent pairs.
+
+    pred (N,1,H,W) predicted depth, images (N,3,H,W) in [0,1], K (3,3). Frame j = i+1 is
+    mapped into frame i with PoseNet's T_i_j = PoseNet(img_j, img_i) (target j, source i);
+    the inlier threshold is ``rel_threshold`` × the pair's median predicted depth, so the
+    figure does not depend on the network's arbitrary depth scale (the RMSE is reported
+    relative to that median too).
+    """
+    device = next(pose_net.parameters()).device
+    fit, rmse, corr = [], [], []
+    for i in range(len(pred) - 1):
+        T = pose_vec_to_mat(pose_net(normalize(images[i + 1:i + 2].to(device)),
+                                     normalize(images[i:i + 1].to(device))).double().cpu())[0]
+        med = float(pred[i:i + 2].median())
+        r = depth_consistency(pred[i, 0], pred[i + 1, 0], K, T, rel_threshold * med, stride)
+        fit.append(r.fitness), rmse.append(r.inlier_rmse / med), corr.append(r.num_correspondences)
+    n = max(len(fit), 1)
+    return {"fitness": sum(fit) / n, "inlier_rmse_rel": sum(rmse) / n, "num_correspondences": sum(corr) / n}
 
 
 def evaluate_checkpoint(path, scene: "str | None" = None, frames: int = 40, seed: int = 1000,
                         device: str = "cpu") -> Evaluation:
     """Render ``frames`` frames of ``scene`` (default: the training scene) with ``seed`` at the
     checkpoint's image size and evaluate its DepthNet (paper protocol)."""
-    depth_net, _, cfg = load_checkpoint(path, device=device)
+    depth_net, pose_net, cfg = load_checkpoint(path, device=device)
     scene = scene or cfg.scene
     seq = render_sequence(scene, frames, cfg.height, cfg.width, seed=seed, num_moving=cfg.num_moving)
     images = torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255
@@ -45,5 +72,6 @@ def evaluate_checkpoint(path, scene: "str | None" = None, frames: int = 40, seed
     dataset = "kitti" if scene == "corridor" else "nyu"
     err = depth_errors(gt, pred, dataset=dataset, protocol="paper")
     sc = scale_consistency(gt, pred, dataset=dataset, protocol="paper")
+    consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K))
     return Evaluation(scene, frames, seed, {k: float(getattr(err, k)) for k in ERROR_NAMES},
-                      float(sc.median), float(sc.std_normalised))
+                      float(sc.median), float(sc.std_normalised), consistency)
