@@ -162,3 +162,28 @@ class TestBadInput:
             pair_terms(imgs[1], imgs[0], depths[1], depths[0], torch.zeros(2, 3), K)
         with pytest.raises(ValueError, match="depth_tgt: expected values > 0"):
             pair_terms(imgs[1], imgs[0], -depths[1], depths[0], poses[0], K)
+
+
+def test_self_mask_is_not_detached():
+    # the photometric term sees depth_src only through M_s = 1 - D_diff: a detached mask
+    # would give it zero gradient there (the release keeps the gradient; pl detaches)
+    imgs, depths, poses, K = snippet(b=1, h=16, w=24)
+    cfg = LossConfig(min_valid=0)
+    t = pair_terms(imgs[1], imgs[0], depths[1], depths[0], poses[0], K, cfg)
+    g, = torch.autograd.grad(t.photo, depths[0])
+    assert g.abs().sum() > 0
+    off = pair_terms(imgs[1], imgs[0], depths[1], depths[0], poses[0], K, cfg.with_(use_self_mask=False))
+    g_off, = torch.autograd.grad(off.photo, depths[0], allow_unused=True)
+    assert g_off is None or g_off.abs().sum() == 0
+
+
+@pytest.mark.parametrize("profile", ["clean", "official"])
+def test_points_behind_the_camera_get_the_release_depth_clamp(profile):
+    # a source camera 5 m in front of a plane at 2 m sees the points behind it: z = -3 -> 1e-3
+    from scdepth_mini import inverse_warp
+    T = torch.eye(4)[None].clone()
+    T[0, 2, 3] = -5.0
+    K = torch.tensor([[4.0, 0, 2.5], [0, 4.0, 1.5], [0, 0, 1]])  # no pixel on the optical axis
+    w = inverse_warp(torch.rand(1, 3, 4, 6), torch.full((1, 1, 4, 6), 2.0), T, K, profile=profile)
+    assert torch.allclose(w.depth_computed, torch.full_like(w.depth_computed, 1e-3))
+    assert w.valid.sum() == 0  # divided by 1e-3 they project far outside the image
