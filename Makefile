@@ -4,6 +4,7 @@
 #   make test    set up .venv (first time only) and run the test suite in fast mode
 #   make lab     open the course (book/) in JupyterLab
 #   make bench   install the dev tools, run every benchmark, rewrite the README's table
+#   make bench-long  the from-scratch training benchmarks (long: corridor run, ablation)
 #   make clean   remove generated outputs and caches (make distclean also removes .venv)
 #
 # Set-up order matters: the exact pins in requirements.txt go in first (torch==2.13.0 is a
@@ -25,7 +26,7 @@ SETUPTOOLS_PIN := setuptools==84.2.1
 KERNEL_NAME    := scdepth-mini
 KERNEL_DISPLAY := Python (scdepth-mini)
 
-.PHONY: setup demo test lab bench clean distclean
+.PHONY: setup demo test lab bench bench-long clean distclean
 
 # --- set-up --------------------------------------------------------------------------
 # A file target: re-running is a no-op until requirements.txt or pyproject.toml changes.
@@ -63,6 +64,14 @@ lab: $(STAMP)
 # report.py merges them into benchmarks/results.json and rewrites the README's table.
 bench: $(DEV_STAMP)
 	shopt -s nullglob; for script in benchmarks/bench_*.py; do \
+		echo "== $$script"; \
+		OMP_NUM_THREADS=$(THREADS) $(PY) "$$script" || exit 1; \
+	done
+	$(PY) benchmarks/report.py
+
+# The from-scratch training runs (benchmarks/long_*.py): tens of minutes to over an hour.
+bench-long: $(DEV_STAMP)
+	shopt -s nullglob; for script in benchmarks/long_*.py; do \
 		echo "== $$script"; \
 		OMP_NUM_THREADS=$(THREADS) $(PY) "$$script" || exit 1; \
 	done

@@ -1,13 +1,11 @@
-"""Training throughput, DepthNet inference speed, and a from-scratch corridor run.
+"""Training throughput and DepthNet inference speed (2 CPU threads).
 
-Figures (2 CPU threads):
+Figures:
   steps_per_s_<preset>        optimiser steps per second (median over timed steps) of the
                               cpu-tiny and cpu-small presets
   depthnet_<enc>_fps_128x416  DepthNet inference frames/s at 128x416, batch 1 (eval mode)
-  corridor_*                  a from-scratch run on the corridor scene (the issue's "at most
-                              10 minutes" target): AbsRel and δ1 (paper protocol, median
-                              scaling) on a held-out sequence, and the wall time
-Writes outputs/bench/train.json. ``--quick`` skips the corridor run.
+Writes outputs/bench/train.json. The from-scratch accuracy runs are long_corridor.py and
+long_ablation.py (``make bench-long``).
 """
 from __future__ import annotations
 
@@ -21,8 +19,6 @@ from pathlib import Path
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
-CORRIDOR = dict(height=64, width=224, steps=1500, lr=5e-4, batch_size=4, train_frames=300, val_frames=40,
-                val_every=0)
 
 
 def steps_per_second(preset: str, timed: int = 5) -> float:
@@ -54,22 +50,9 @@ def inference_fps(encoder: str, frames: int = 10) -> float:
     return frames / (time.perf_counter() - t0)
 
 
-def corridor_run(steps: int) -> dict:
-    from scdepth_mini.train import TrainConfig, train
-    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps})
-    t0 = time.perf_counter()
-    res = train(cfg, progress=True)
-    metrics = res.validation[-1][1]
-    return {"corridor_abs_rel": round(metrics["abs_rel"], 4), "corridor_a1": round(metrics["a1"], 4),
-            "corridor_minutes": round((time.perf_counter() - t0) / 60, 2),
-            "corridor_setting": f"{cfg.height}x{cfg.width}, tiny, {steps} steps, lr {cfg.lr}, batch {cfg.batch_size}"}
-
-
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="skip the from-scratch corridor run")
-    ap.add_argument("--steps", type=int, default=CORRIDOR["steps"])
-    args = ap.parse_args(argv)
+    ap.parse_args(argv)
     torch.set_num_threads(2)
     figures = {}
     for preset in ("cpu-tiny", "cpu-small"):
@@ -78,11 +61,7 @@ def main(argv=None) -> None:
     for enc in ("tiny", "resnet18"):
         figures[f"depthnet_{enc}_fps_128x416"] = round(inference_fps(enc), 1)
         print(f"DepthNet {enc} 128x416: {figures[f'depthnet_{enc}_fps_128x416']} frames/s", flush=True)
-    if not args.quick:
-        figures.update(corridor_run(args.steps))
-        print({k: v for k, v in figures.items() if k.startswith("corridor")})
-    figures["_meta"] = {"title": "Training and inference, 2 CPU threads",
-                        "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"}}
+    figures["_meta"] = {"title": "Training and inference speed, 2 CPU threads"}
     out = ROOT / "outputs" / "bench" / "train.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(figures, indent=1))

@@ -41,7 +41,7 @@ def ship(name: str, args: str) -> dict:
         subprocess.run([sys.executable, "-m", "scdepth_mini", *cmd[1:]], check=True)
         minutes = (time.perf_counter() - t0) / 60
         state = torch.load(Path(tmp) / "last.pt", map_location="cpu", weights_only=False)
-    state["optimizer"], state["history"] = None, state["history"][-1:]
+    state["optimizer"] = None  # keep the loss history (small) for the training-curve plots
     for net in ("depth_net", "pose_net"):  # float16 storage halves the file; loading casts back
         state[net] = {k: v.half() if v.is_floating_point() else v for k, v in state[net].items()}
     ASSETS.mkdir(parents=True, exist_ok=True)

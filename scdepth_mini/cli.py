@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import re
 import sys
 
@@ -19,6 +20,7 @@ from scdepth_mini.geometry import PROFILES
 
 SIZE_RE = re.compile(r"^\s*(\d+)\s*[xX×]\s*(\d+)\s*$")
 MIN_SIZE = 16  # the 3×3 SSIM windows and the renderer need a few pixels
+DEMO_TRAIN_STEPS = 300  # the model demo's short run (about 2-3 minutes on 2 cores)
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -57,6 +59,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=non_negative_int, default=0, help="scene seed (default: 0)")
     demo.add_argument("--profile", choices=PROFILES, default="clean",
                       help="loss profile for the main and perturbed cases (default: clean)")
+    demo.add_argument("--train-steps", type=non_negative_int, default=None,
+                      help="train a fresh model for this many steps for the model demo (default: "
+                           f"{DEMO_TRAIN_STEPS}; 0, or SCDEPTH_FAST=1, loads the shipped checkpoint instead)")
+    demo.add_argument("--skip-model", action="store_true", help="only the losses-and-masks part")
     demo.set_defaults(func=_demo)
     _add_train(sub)
     _add_eval(sub)
@@ -160,6 +166,16 @@ def _demo(args: argparse.Namespace) -> int:
                                  seed=args.seed, profile=args.profile)
     print(format_table(result.metrics))
     print(f"\nwrote {result.figure_path}\nwrote {result.metrics_path}")
+    if args.skip_model:
+        return 0
+    from scdepth_mini.demo_model import run_model_demo
+    fast = os.environ.get("SCDEPTH_FAST", "") not in ("", "0")
+    steps = args.train_steps if args.train_steps is not None else (0 if fast else DEMO_TRAIN_STEPS)
+    model = run_model_demo(args.out, scene=args.scene, train_steps=steps)
+    m = model.metrics
+    print(f"\nmodel ({m['source']}) on a held-out {m['scene']} sequence: AbsRel {m['abs_rel']:.4f}, "
+          f"δ1 {m['a1']:.4f}, scale std {m['scale_std']:.4f}, Table-5 fitness {m['fitness']:.3f}")
+    print(f"wrote {model.depth_figure}\nwrote {model.curves_figure}\nwrote {model.metrics_path}")
     return 0
 
 

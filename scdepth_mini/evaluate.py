@@ -62,8 +62,15 @@ def video_consistency(pred: torch.Tensor, pose_net, images: torch.Tensor, K: tor
 def evaluate_checkpoint(path, scene: "str | None" = None, frames: int = 40, seed: int = 1000,
                         device: str = "cpu") -> Evaluation:
     """Render ``frames`` frames of ``scene`` (default: the training scene) with ``seed`` at the
-    checkpoint's image size and evaluate its DepthNet (paper protocol)."""
+    checkpoint's image size and evaluate its networks (see :func:`evaluate_networks`)."""
     depth_net, pose_net, cfg = load_checkpoint(path, device=device)
+    return evaluate_networks(depth_net, pose_net, cfg, scene, frames, seed)
+
+
+def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, frames: int = 40,
+                      seed: int = 1000) -> Evaluation:
+    """Depth errors (paper protocol), scale consistency and Table 5 depth consistency of trained
+    networks on a held-out rendered sequence at the training size ``cfg.height × cfg.width``."""
     scene = scene or cfg.scene
     seq = render_sequence(scene, frames, cfg.height, cfg.width, seed=seed, num_moving=cfg.num_moving)
     images = torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255

@@ -43,6 +43,7 @@ LAYERS = {
     "fusion": 3,
     "slam.system": 3,
     "slam.mono_vo": 3,
+    "demo_model": 3,  # the model demo: a shipped or short-trained model, evaluated and drawn
     "demo": 3,  # the foundation demo: renders, runs the objective, draws with viz
     "slam": 3,  # slam/__init__.py re-exports the system
     "cli": 4,
@@ -67,6 +68,7 @@ ALLOWED: dict[str, set[str] | None] = {
     "course": {u for u, layer in LAYERS.items() if layer <= 3},  # the reference solutions
     # evaluate loads checkpoints and predicts depth exactly as training does (train's functions)
     "evaluate": {u for u, layer in LAYERS.items() if layer <= 2} | {"train"},
+    "demo_model": {u for u, layer in LAYERS.items() if layer <= 2} | {"train", "evaluate"},
     "cli": None,
     "__main__": {"cli"},
     "__init__": None,

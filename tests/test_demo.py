@@ -70,7 +70,7 @@ class TestFoundationDemo:
 
 class TestCli:
     def test_demo_returns_zero_and_writes_outputs(self, tmp_path, capsys):
-        assert cli.main(["demo", "--out", str(tmp_path), "--size", "64x208"]) == 0
+        assert cli.main(["demo", "--out", str(tmp_path), "--size", "64x208", "--skip-model"]) == 0
         assert (tmp_path / "demo_foundation.png").is_file() and (tmp_path / "demo_metrics.json").is_file()
         assert "gt_clean" in capsys.readouterr().out
 

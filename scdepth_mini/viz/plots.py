@@ -172,3 +172,30 @@ def save_figure(fig: Figure, path, dpi: "float | None" = None) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi if dpi is not None else fig.dpi)
     return path
+
+
+def training_curves(history: Sequence[dict], validation: Sequence = (), *, smooth: int = 20,
+                    figsize: tuple[float, float] = (12.0, 3.6), dpi: float = 110) -> Figure:
+    """Loss terms per step (left, running mean over ``smooth`` steps) and validation metrics (right).
+
+    history: one dict per step with "total", "photo", "geometry", "smooth" (train.py's format);
+    validation: (step, {"abs_rel": .., "a1": ..}) pairs. Returns a Figure with 2 axes.
+    """
+    if not history:
+        raise ValueError("history: expected at least one step, got none")
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    ax, av = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    steps = np.arange(1, len(history) + 1)
+    k = max(1, min(smooth, len(history)))
+    for name in ("total", "photo", "geometry", "smooth"):
+        values = np.array([h[name] for h in history], dtype=float)
+        ax.plot(steps[k - 1:], np.convolve(values, np.ones(k) / k, mode="valid"), label=name)
+    ax.set(xlabel="step", ylabel="loss", title=f"training loss (running mean of {k})")
+    ax.legend(fontsize=8)
+    if validation:
+        vs = [s for s, _ in validation]
+        av.plot(vs, [m["abs_rel"] for _, m in validation], "o-", label="AbsRel")
+        av.plot(vs, [m["a1"] for _, m in validation], "s-", label="δ1")
+        av.legend(fontsize=8)
+    av.set(xlabel="step", title="held-out depth (paper protocol, median scaling)")
+    return fig
