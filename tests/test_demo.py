@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 
 from scdepth_mini import cli
 from scdepth_mini.demo import DemoResult, format_table, run_foundation_demo
-from scdepth_mini.viz import image_grid, save_figure, to_numpy_image
+from scdepth_mini.viz import image_grid, save_figure, to_numpy_image, training_curves
 
 SIZE = (64, 208)
 LOSS_KEYS = {"total", "photo", "geometry", "smooth"}
@@ -151,3 +151,17 @@ class TestImageGrid:
     def test_save_figure_creates_folders(self, tmp_path):
         path = save_figure(image_grid(self.panels()[:1], figsize=(2, 1), dpi=50), tmp_path / "a" / "b" / "f.png")
         assert mpimg.imread(path).shape[:2] == (50, 100)
+
+
+class TestTrainingCurves:
+    def test_two_axes_with_the_running_mean(self):
+        history = [{"total": float(i), "photo": 1.0, "geometry": 0.5, "smooth": 0.1} for i in range(10)]
+        fig = training_curves(history, [(5, {"abs_rel": 0.3, "a1": 0.6}), (10, {"abs_rel": 0.2, "a1": 0.7})], smooth=4)
+        loss_ax, val_ax = fig.axes
+        total = loss_ax.lines[0].get_ydata()
+        assert len(total) == 7 and total[0] == pytest.approx(1.5)  # mean of 0, 1, 2, 3
+        assert list(val_ax.lines[0].get_ydata()) == [0.3, 0.2]
+
+    def test_empty_history_is_a_clear_error(self):
+        with pytest.raises(ValueError, match="history: expected at least one step"):
+            training_curves([])
