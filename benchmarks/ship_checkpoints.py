@@ -24,12 +24,18 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 ASSETS = ROOT / "scdepth_mini" / "assets"
 EVAL = {"frames": 40, "seed": 1000}
-COMMON = "--preset cpu-small --steps 800 --lr 5e-4 --seed 0"
+COMMON = "--preset cpu-small --steps 800 --seed 0"
+# lr 5e-4 collapses the room run (depth saturates to a constant within ~150 steps); 1e-4 does not
+CORRIDOR, ROOM = f"--scene corridor --size 64x224 {COMMON} --lr 5e-4", f"--scene room --size 128x160 {COMMON} --lr 1e-4"
+# "no_lg" drops L_G and with it M_s, which is computed from L_G's D_diff (the paper: "simply
+# derived from L_G"). Keeping the non-detached M_s without L_G lets the photometric term fall by
+# making the depths inconsistent (D_diff -> 1, M_s -> 0): such a run collapses within ~150 steps.
+NO_LG = "--no-geometry --no-self-mask"
 CHECKPOINTS = {
-    "corridor_full": f"--scene corridor --size 64x224 {COMMON}",
-    "corridor_no_lg": f"--scene corridor --size 64x224 {COMMON} --no-geometry",
-    "room_full": f"--scene room --size 128x160 {COMMON}",
-    "room_no_lg": f"--scene room --size 128x160 {COMMON} --no-geometry",
+    "corridor_full": CORRIDOR,
+    "corridor_no_lg": f"{CORRIDOR} {NO_LG}",
+    "room_full": ROOM,
+    "room_no_lg": f"{ROOM} {NO_LG}",
 }
 
 
