@@ -21,6 +21,8 @@ import sys
 import time
 from pathlib import Path
 
+from figures import write_figures  # benchmarks/figures.py (the script's own folder)
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 SIZES = ((128, 416), (256, 832))
@@ -118,10 +120,7 @@ def main(argv=None):
     for k, v in figures.items():
         if k.startswith("speedup") or k.startswith("official_"):
             print(f"{k}: {v}")
-    out = ROOT / "outputs" / "bench" / "loss.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(figures, indent=1))
-    print(f"wrote {out}")
+    write_figures("loss", figures)
 
 
 if __name__ == "__main__":

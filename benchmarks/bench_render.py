@@ -6,7 +6,6 @@ Prints one line per scene and writes the figures to outputs/bench/render.json.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -15,6 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence  # noqa: E402
+from figures import write_figures  # benchmarks/figures.py (the script's own folder)
 
 
 def median_fps(scene: str, height: int, width: int, frames: int, repeats: int) -> float:
@@ -40,9 +40,7 @@ def main() -> None:
         print(f"{scene:9s} {height}x{width}: {fps:7.1f} frames/s (median of {args.repeats} x {args.frames} frames)")
     results["_meta"] = {"title": "Renderer, 1 moving object, 2 CPU threads",
                         "targets": {"corridor_fps_128x416": "≥ 30"}}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(results, indent=2) + "\n")
-    print(f"wrote {args.out}")
+    write_figures("render", results, args.out)
 
 
 if __name__ == "__main__":

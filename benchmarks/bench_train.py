@@ -10,13 +10,14 @@ long_ablation.py (``make bench-long``).
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
 from pathlib import Path
 
 import torch
+from figures import write_figures  # benchmarks/figures.py (the script's own folder)
+
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -62,10 +63,7 @@ def main(argv=None) -> None:
         figures[f"depthnet_{enc}_fps_128x416"] = round(inference_fps(enc), 1)
         print(f"DepthNet {enc} 128x416: {figures[f'depthnet_{enc}_fps_128x416']} frames/s", flush=True)
     figures["_meta"] = {"title": "Training and inference speed, 2 CPU threads"}
-    out = ROOT / "outputs" / "bench" / "train.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(figures, indent=1))
-    print(f"wrote {out}")
+    write_figures("train", figures)
 
 
 if __name__ == "__main__":

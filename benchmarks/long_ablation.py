@@ -12,7 +12,6 @@ Usage: python benchmarks/long_ablation.py [--seeds 2] [--steps 800] [--variants 
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
@@ -20,6 +19,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import torch
+from figures import write_figures  # benchmarks/figures.py (the script's own folder)
+
 
 ROOT = Path(__file__).resolve().parents[1]
 # Table 2's rows (baseline = photometric + smoothness), then the two other ablations
@@ -70,10 +71,7 @@ def main(argv=None) -> None:
               flush=True)
     figures["_meta"] = {"title": f"Ablation (Table 2 / 5 in miniature), corridor {args.size}, "
                                  f"{args.steps} steps, {args.seeds} seeds, means"}
-    out = ROOT / "outputs" / "bench" / "ablation.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(figures, indent=1))
-    print(f"wrote {out}")
+    write_figures("ablation", figures)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,13 @@ Usage: python benchmarks/long_corridor.py [--steps 1500]
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 import torch
+from figures import write_figures  # benchmarks/figures.py (the script's own folder)
+
 
 ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, val_frames=40, val_every=0)
@@ -42,10 +43,7 @@ def main(argv=None) -> None:
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"}}
-    out = ROOT / "outputs" / "bench" / "corridor.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(figures, indent=1))
-    print(f"wrote {out}")
+    write_figures("corridor", figures)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,16 @@
+"""The one place benchmark scripts write their figures: outputs/bench/<name>.json."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+BENCH_DIR = Path(__file__).resolve().parents[1] / "outputs" / "bench"
+
+
+def write_figures(name: str, figures: dict, out: "Path | None" = None) -> Path:
+    """Write ``figures`` (flat name -> number/string, optional "_meta") as JSON and say where."""
+    out = Path(out) if out is not None else BENCH_DIR / f"{name}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(figures, indent=1) + "\n")
+    print(f"wrote {out}")
+    return out
