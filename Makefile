@@ -57,8 +57,9 @@ test: $(STAMP)
 	SCDEPTH_FAST=1 OMP_NUM_THREADS=$(THREADS) $(PY) -m pytest -q
 
 # serve-local: the inline rerun viewers load their assets from the venv, not the network.
+# (the repository root until the book/ chapters exist)
 lab: $(STAMP)
-	RERUN_NOTEBOOK_ASSET=serve-local $(VENV)/bin/jupyter lab book/
+	RERUN_NOTEBOOK_ASSET=serve-local $(VENV)/bin/jupyter lab $$(test -d book && echo book/)
 
 # Each benchmarks/bench_*.py prints its figures and writes outputs/bench/<name>.json;
 # report.py merges them into benchmarks/results.json and rewrites the README's table.
