@@ -54,7 +54,8 @@ def restore(path, cfg, depth_net, pose_net, optimizer):
     for the fields in RESUMABLE_CHANGES, else a ValueError lists the differences.
     """
     state = read(path)
-    saved, wanted = state["config"], cfg.to_dict()
+    # through the config class, so fields added since the checkpoint was written take their defaults
+    saved, wanted = type(cfg).from_dict(state["config"]).to_dict(), cfg.to_dict()
     diff = sorted(k for k in wanted if k not in RESUMABLE_CHANGES and saved.get(k) != wanted[k])
     if diff:
         details = ", ".join(f"{k}: checkpoint {saved.get(k)!r} vs requested {wanted[k]!r}" for k in diff)

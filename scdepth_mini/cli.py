@@ -91,6 +91,7 @@ def _add_train(sub) -> None:
     p.add_argument("--ncc", action="store_true", help="ablation: NCC instead of SSIM")
     p.add_argument("--num-scales", type=int, help="ablation: multi-scale loss (1-4)")
     p.add_argument("--rectify", choices=("orb", "gt"), help="weak rectification of the sources (Table 4 WR)")
+    p.add_argument("--train-sequences", type=int, help="training videos (scene layouts), frames split over them")
     p.set_defaults(func=_train)
 
 
@@ -108,7 +109,8 @@ def _train_config(args: argparse.Namespace):
     from scdepth_mini.train import TrainConfig
     over = {k: v for k, v in dict(scene=args.scene, steps=args.steps, batch_size=args.batch_size, lr=args.lr,
                                   encoder=args.encoder, seed=args.seed, device=args.device,
-                                  rectify=args.rectify).items() if v is not None}
+                                  rectify=args.rectify, train_sequences=args.train_sequences).items()
+            if v is not None}
     if args.size:
         over["height"], over["width"] = args.size
     cfg = TrainConfig.preset(args.preset, **over)

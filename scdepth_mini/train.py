@@ -34,7 +34,8 @@ class TrainConfig:
     scene: str = "corridor"          # synthetic scene to train on ("corridor" | "room")
     height: int = 64                 # image size; multiples of 32, at least 64
     width: int = 224
-    train_frames: int = 120          # frames rendered for training (seed `seed`)
+    train_frames: int = 120          # frames rendered for training, split over the sequences
+    train_sequences: int = 1         # training videos (scene layouts seed, seed+1, ...)
     val_frames: int = 24             # held-out frames (another seed) for validation
     offset: int = 1                  # sources at t ± offset
     num_moving: int = 1              # independently moving objects in the scene
@@ -58,7 +59,7 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 64 or value % 32:
                 raise ValueError(f"TrainConfig.{name}: expected a multiple of 32 (≥ 64), got {value!r}")
-        for name in ("train_frames", "val_frames", "batch_size", "steps", "offset"):
+        for name in ("train_frames", "train_sequences", "val_frames", "batch_size", "steps", "offset"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise ValueError(f"TrainConfig.{name}: expected an int ≥ 1, got {getattr(self, name)!r}")
         if not (isinstance(self.lr, float) and math.isfinite(self.lr) and self.lr > 0):
@@ -124,11 +125,13 @@ def build_networks(cfg: TrainConfig, device: torch.device) -> tuple[DepthNet, Po
 
 
 def datasets(cfg: TrainConfig) -> tuple[SnippetDataset, object]:
-    """The training snippets (seed ``cfg.seed``) and the held-out sequence (seed + 1000)."""
-    h, w = cfg.height, cfg.width
-    train_seq = render_sequence(cfg.scene, cfg.train_frames, h, w, seed=cfg.seed, num_moving=cfg.num_moving)
+    """The training snippets (layouts ``seed … seed + train_sequences − 1``) and the held-out
+    sequence (seed + 1000, a layout never trained on)."""
+    h, w, n = cfg.height, cfg.width, cfg.train_frames // cfg.train_sequences
+    videos = [render_sequence(cfg.scene, n, h, w, seed=cfg.seed + v, num_moving=cfg.num_moving)
+              for v in range(cfg.train_sequences)]
     val_seq = render_sequence(cfg.scene, cfg.val_frames, h, w, seed=cfg.seed + 1000, num_moving=cfg.num_moving)
-    return SnippetDataset(train_seq, cfg.offset, cfg.augment, cfg.loss.profile, cfg.seed, cfg.rectify), val_seq
+    return SnippetDataset(videos, cfg.offset, cfg.augment, cfg.loss.profile, cfg.seed, cfg.rectify), val_seq
 
 
 def batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:

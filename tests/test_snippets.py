@@ -83,3 +83,16 @@ def test_bad_input(corridor):
         SnippetDataset(corridor, offset=3)
     with pytest.raises(ValueError, match="profile: expected one of"):
         SnippetDataset(corridor, profile="paper")
+
+
+def test_several_videos_never_mix_frames():
+    a = render_sequence("corridor", 4, 64, 96, seed=0, num_moving=0)
+    b = render_sequence("corridor", 5, 64, 96, seed=1, num_moving=0)
+    ds = SnippetDataset([a, b])
+    assert len(ds) == 2 + 3 and [(s.video, s.index) for s in (ds[0], ds[2], ds[4])] == [(0, 1), (1, 1), (1, 3)]
+    s = ds[3]  # video 1, target 2: sources are frames 1 and 3 of video b
+    assert torch.equal(s.imgs_src[1], torch.from_numpy(b.images[3]).permute(2, 0, 1).float() / 255)
+    assert np.allclose(s.T_src_tgt[0].numpy(), np.linalg.inv(b.T_w_c[1]) @ b.T_w_c[2], atol=1e-6)
+    assert collate([ds[0], ds[4]]).video.tolist() == [0, 1]
+    with pytest.raises(ValueError, match=r"sequence\[1\]: expected at least 3 frames"):
+        SnippetDataset([a, render_sequence("corridor", 2, 64, 96, seed=1)])

@@ -28,7 +28,8 @@ class Snippet:
 
     img_tgt (3,H,W) and imgs_src (S,3,H,W) float32 in [0, 1]; K (3,3) float32 pixels;
     depth_tgt (1,H,W) ground-truth z-depth or None; T_src_tgt (S,4,4) ground-truth target →
-    source poses (float32) or None; index: the target frame's index in the video.
+    source poses (float32) or None; index: the target frame's index in its video; video: which
+    video of the dataset it came from.
     """
     img_tgt: torch.Tensor
     imgs_src: torch.Tensor
@@ -36,6 +37,7 @@ class Snippet:
     depth_tgt: "torch.Tensor | None"
     T_src_tgt: "torch.Tensor | None"
     index: int
+    video: int = 0
 
 
 def augment(frames: np.ndarray, K: np.ndarray, rng: np.random.Generator, profile: str = "clean",
@@ -67,11 +69,12 @@ def augment(frames: np.ndarray, K: np.ndarray, rng: np.random.Generator, profile
 
 
 class SnippetDataset(torch.utils.data.Dataset):
-    """3-frame snippets from a rendered :class:`~scdepth_mini.data.Sequence` (or any object
-    with ``images`` (N,H,W,3) uint8, ``K`` (3,3) and optionally ``depths`` (N,H,W) and
-    ``T_w_c`` (N,4,4)).
+    """3-frame snippets from one or several videos: rendered :class:`~scdepth_mini.data.Sequence`
+    objects, :class:`~scdepth_mini.data.VideoFrames`, or anything with ``images`` (N,H,W,3)
+    uint8, ``K`` (3,3) and optionally ``depths`` (N,H,W) and ``T_w_c`` (N,4,4).
 
-    Args: sequence; offset k (sources at t ± k); augment: apply :func:`augment`;
+    Args: sequence: a video or a list of videos (snippets never cross videos);
+        offset k (sources at t ± k); augment: apply :func:`augment`;
         profile: how K follows the augmentation; seed: augmentation randomness (item i of
         epoch e always gets the same draw, so runs are reproducible whatever the workers);
         rectify: None, "orb" or "gt": weak rectification (the paper's Table 4 "WR") —
@@ -82,51 +85,56 @@ class SnippetDataset(torch.utils.data.Dataset):
 
     def __init__(self, sequence, offset: int = 1, augment: bool = False, profile: str = "clean", seed: int = 0,
                  rectify: "str | None" = None):
-        n = len(sequence.images)
+        videos = list(sequence) if isinstance(sequence, (list, tuple)) else [sequence]
         if not isinstance(offset, int) or offset < 1:
             raise ValueError(f"offset: expected an int ≥ 1, got {offset!r}")
-        if n < 2 * offset + 1:
-            raise ValueError(f"sequence: expected at least {2 * offset + 1} frames for offset {offset}, got {n}")
+        if not videos:
+            raise ValueError("sequence: expected a video or a non-empty list of videos, got an empty list")
         validate.choice("profile", profile, geometry.PROFILES)
         validate.choice("rectify", rectify, (None, *ROTATION_SOURCES))
-        if rectify == "gt" and getattr(sequence, "T_w_c", None) is None:
-            raise ValueError("rectify: 'gt' needs sequence.T_w_c (ground-truth poses); this one has none, use 'orb'")
-        self.seq, self.offset, self.augment, self.profile, self.seed = sequence, offset, augment, profile, seed
+        for v, video in enumerate(videos):
+            n, where = len(video.images), "sequence" if len(videos) == 1 else f"sequence[{v}]"
+            if n < 2 * offset + 1:
+                raise ValueError(f"{where}: expected at least {2 * offset + 1} frames for offset {offset}, got {n}")
+            if rectify == "gt" and getattr(video, "T_w_c", None) is None:
+                raise ValueError(f"rectify: 'gt' needs {where}.T_w_c (ground-truth poses); it has none, use 'orb'")
+        self.videos, self.offset, self.augment, self.profile, self.seed = videos, offset, augment, profile, seed
         self.rectify, self._rectified = rectify, {}
         self.epoch = 0
-        self.indices = list(range(offset, n - offset))
+        self.indices = [(v, t) for v, video in enumerate(videos) for t in range(offset, len(video.images) - offset)]
 
     def __len__(self) -> int:
         return len(self.indices)
 
     def __getitem__(self, i: int) -> Snippet:
-        t, k = self.indices[i], self.offset
-        srcs, R = self._sources(t)
-        frames = np.concatenate([np.asarray(self.seq.images[t])[None], srcs])
-        depths = getattr(self.seq, "depths", None)
+        v, t = self.indices[i]
+        video = self.videos[v]
+        srcs, R = self._sources(v, t)
+        frames = np.concatenate([np.asarray(video.images[t])[None], srcs])
+        depths = getattr(video, "depths", None)
         depth = None if depths is None else np.asarray(depths[t], dtype=np.float32)
-        K, flipped = np.asarray(self.seq.K, dtype=np.float64), False
+        K, flipped = np.asarray(video.K, dtype=np.float64), False
         if self.augment:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             frames, K, depth, flipped = augment(frames, K, rng, self.profile, depth)
         imgs = torch.from_numpy(frames).permute(0, 3, 1, 2).float() / 255
         return Snippet(imgs[0], imgs[1:], torch.from_numpy(K).float(),
                        None if depth is None else torch.from_numpy(np.ascontiguousarray(depth))[None],
-                       self._poses(t, flipped, R), t)
+                       self._poses(video, t, flipped, R), t, v)
 
-    def _sources(self, t: int) -> tuple[np.ndarray, "np.ndarray | None"]:
-        """Source frames (2,H,W,3) uint8 of target t, derotated when rectifying, and the R used."""
-        pair = (t - self.offset, t + self.offset)
+    def _sources(self, v: int, t: int) -> tuple[np.ndarray, "np.ndarray | None"]:
+        """Source frames (2,H,W,3) uint8 of target t of video v, derotated when rectifying, and the R used."""
+        video, pair = self.videos[v], (t - self.offset, t + self.offset)
         if self.rectify is None:
-            return np.stack([self.seq.images[s] for s in pair]), None
-        if t not in self._rectified:
-            self._rectified[t] = rectified_sources(self.seq, t, pair, self.rectify)
-        return self._rectified[t]
+            return np.stack([video.images[s] for s in pair]), None
+        if (v, t) not in self._rectified:
+            self._rectified[v, t] = rectified_sources(video, t, pair, self.rectify)
+        return self._rectified[v, t]
 
-    def _poses(self, t: int, flipped: bool, R: "np.ndarray | None" = None) -> "torch.Tensor | None":
+    def _poses(self, video, t: int, flipped: bool, R: "np.ndarray | None" = None) -> "torch.Tensor | None":
         """Ground-truth T_src_tgt (2,4,4) (the motion left after derotation by R, if any); a
         flip mirrors the scene: T' = M T M, M = diag(-1,1,1,1)."""
-        T_w_c = getattr(self.seq, "T_w_c", None)
+        T_w_c = getattr(video, "T_w_c", None)
         if T_w_c is None:
             return None
         T = torch.from_numpy(np.asarray(T_w_c, dtype=np.float64))
@@ -142,4 +150,4 @@ def collate(items: list[Snippet]) -> Snippet:
         values = [getattr(s, name) for s in items]
         return None if any(v is None for v in values) else torch.stack(values)
     return Snippet(stack("img_tgt"), stack("imgs_src"), stack("K"), stack("depth_tgt"),
-                   stack("T_src_tgt"), torch.tensor([s.index for s in items]))
+                   stack("T_src_tgt"), torch.tensor([s.index for s in items]), torch.tensor([s.video for s in items]))
