@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import torch
 
-from scdepth_mini.data import normalize, render_sequence
+from scdepth_mini.data import METRIC_DATASET, normalize, render_sequence
 from scdepth_mini.geometry import pose_vec_to_mat
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
 from scdepth_mini.train import load_checkpoint, predict_depths
@@ -76,7 +76,7 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
     images = torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255
     pred = predict_depths(depth_net, images)
     gt = torch.from_numpy(seq.depths)[:, None]
-    dataset = "kitti" if scene == "corridor" else "nyu"
+    dataset = METRIC_DATASET[scene]
     err = depth_errors(gt, pred, dataset=dataset, protocol="paper")
     sc = scale_consistency(gt, pred, dataset=dataset, protocol="paper")
     consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K))

@@ -34,7 +34,9 @@ from .scenes import (DEFAULT_NUM_MOVING, DEFAULT_SIZES, DEFAULT_SPEED, MAX_DEPTH
                      camera_pose, intrinsics, path_params)
 
 SCENES: tuple[str, ...] = ("corridor", "room")
-__all__ = ["SCENES", "DEFAULT_SIZES", "Sequence", "render_sequence", "save_sequence", "load_sequence"]
+# the real data set each scene imitates, i.e. the depth-metric settings (crop, cap) to score it with
+METRIC_DATASET = {"corridor": "kitti", "room": "nyu"}
+__all__ = ["SCENES", "METRIC_DATASET", "DEFAULT_SIZES", "Sequence", "render_sequence", "save_sequence", "load_sequence"]
 
 
 @dataclass(frozen=True, eq=False)
