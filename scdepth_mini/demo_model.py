@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 import scdepth_mini.checkpoint as ckpt
-from scdepth_mini.data import normalize, render_sequence
+from scdepth_mini.data import images_to_tensor, normalize, render_sequence
 from scdepth_mini.evaluate import evaluate_networks
 from scdepth_mini.objective import pair_terms
 from scdepth_mini.train import TrainConfig, load_checkpoint, predict_depths, train
@@ -60,7 +60,7 @@ def _networks(scene: str, train_steps: int, out_dir: Path, progress: bool):
 
 def _depth_panels(depth_net, pose_net, seq, frames=(5, 20, 35)) -> list:
     """Per frame: image, GT depth, median-scaled prediction, |error|/GT; then the pair masks."""
-    imgs = torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255
+    imgs = images_to_tensor(seq.images)
     pred = predict_depths(depth_net, imgs)
     panels = []
     for i in frames:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import torch
 
-from scdepth_mini.data import METRIC_DATASET, normalize, render_sequence
+from scdepth_mini.data import METRIC_DATASET, images_to_tensor, normalize, render_sequence
 from scdepth_mini.geometry import pose_vec_to_mat
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
 from scdepth_mini.train import load_checkpoint, predict_depths
@@ -73,7 +73,7 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
     networks on a held-out rendered sequence at the training size ``cfg.height × cfg.width``."""
     scene = scene or cfg.scene
     seq = render_sequence(scene, frames, cfg.height, cfg.width, seed=seed, num_moving=cfg.num_moving)
-    images = torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255
+    images = images_to_tensor(seq.images)
     pred = predict_depths(depth_net, images)
     gt = torch.from_numpy(seq.depths)[:, None]
     dataset = METRIC_DATASET[scene]

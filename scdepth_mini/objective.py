@@ -110,7 +110,7 @@ def pair_terms(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Te
     depth_tgt, depth_src: (B,1,H,W) > 0; T_src_tgt: (B,4,4)/(B,3,4)/(B,6) target → source;
     K: (B,3,3) or (3,3). Returns :class:`PairTerms`.
     """
-    sizes = validate.tensor("img_tgt", img_tgt, ("B", "C", "H", "W"))
+    validate.tensor("img_tgt", img_tgt, ("B", "C", "H", "W"))
     validate.tensor("img_src", img_src, tuple(img_tgt.shape))
     validate.same_kind("img_tgt", img_tgt, img_src=img_src)
     w = warp.inverse_warp(img_src, depth_tgt, T_src_tgt, K, depth_src, cfg.padding_mode, cfg.profile)

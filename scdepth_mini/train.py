@@ -19,7 +19,7 @@ from tqdm.auto import tqdm
 
 import scdepth_mini.checkpoint as ckpt
 import scdepth_mini.distributed as distributed
-from scdepth_mini.data import METRIC_DATASET, SCENES, normalize, render_sequence
+from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, normalize, render_sequence
 from scdepth_mini.data.snippets import SnippetDataset, collate
 from scdepth_mini.objective import LossConfig, snippet_loss
 from scdepth_mini.metrics import depth_errors
@@ -191,7 +191,7 @@ def train_step(model, batch, cfg: TrainConfig, optimizer, device) -> dict:
 
 def validate_depth(depth_net: DepthNet, seq) -> dict:
     """AbsRel, δ1, … (paper protocol, median scaling) of ``depth_net`` on a rendered sequence."""
-    pred = predict_depths(depth_net, torch.from_numpy(seq.images).permute(0, 3, 1, 2).float() / 255)
+    pred = predict_depths(depth_net, images_to_tensor(seq.images))
     dataset = METRIC_DATASET[seq.scene]
     err = depth_errors(torch.from_numpy(seq.depths)[:, None], pred, dataset=dataset, protocol="paper")
     return {"abs_rel": err.abs_rel, "sq_rel": err.sq_rel, "rmse": err.rmse, "a1": err.a1}

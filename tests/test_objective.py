@@ -6,7 +6,7 @@ import torch
 import torch.nn.functional as F
 
 import reference_release as release
-from scdepth_mini import LossConfig, geometry, losses, pair_terms, snippet_loss
+from scdepth_mini import LossConfig, losses, pair_terms, snippet_loss
 
 
 def snippet(b=2, h=64, w=208, dtype=torch.float32, seed=0):

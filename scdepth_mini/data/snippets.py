@@ -18,6 +18,7 @@ import torch
 
 from scdepth_mini import geometry, validate
 from scdepth_mini.data.rectify import ROTATION_SOURCES, derotated_poses, rectified_sources
+from scdepth_mini.data.tensors import images_to_tensor
 
 MIRROR = torch.diag(torch.tensor([-1.0, 1.0, 1.0, 1.0], dtype=torch.float64))
 
@@ -117,7 +118,7 @@ class SnippetDataset(torch.utils.data.Dataset):
         if self.augment:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             frames, K, depth, flipped = augment(frames, K, rng, self.profile, depth)
-        imgs = torch.from_numpy(frames).permute(0, 3, 1, 2).float() / 255
+        imgs = images_to_tensor(frames)
         return Snippet(imgs[0], imgs[1:], torch.from_numpy(K).float(),
                        None if depth is None else torch.from_numpy(np.ascontiguousarray(depth))[None],
                        self._poses(video, t, flipped, R), t, v)
