@@ -1,6 +1,5 @@
-"""Command-line front end (layer 4): ``scdepth-mini SUBCOMMAND ...`` or ``python -m scdepth_mini``.
+"""The library's own subcommands: demo, train, eval.
 
-Subcommands:
     demo   render a synthetic snippet, evaluate every SC-Depth loss term and mask with
            ground-truth depth and pose, write a figure and a metrics JSON to --out.
     train  train DepthNet + PoseNet on a synthetic scene from a preset (with ablation
@@ -12,41 +11,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import re
 import sys
 
+from scdepth_mini.cli.args import DEMO_TRAIN_STEPS, non_negative_int, parse_size
 from scdepth_mini.data import DEFAULT_SIZES, SCENES
 from scdepth_mini.geometry import PROFILES
 
-SIZE_RE = re.compile(r"^\s*(\d+)\s*[xX×]\s*(\d+)\s*$")
-MIN_SIZE = 16  # the 3×3 SSIM windows and the renderer need a few pixels
-DEMO_TRAIN_STEPS = 300  # the model demo's short run (about 2-3 minutes on 2 cores)
 
-
-def parse_size(text: str) -> tuple[int, int]:
-    """'128x416' -> (128, 416); argparse turns the error into 'argument --size: ...'."""
-    match = SIZE_RE.match(text)
-    if not match:
-        raise argparse.ArgumentTypeError(f"expected HxW like 128x416, got {text!r}")
-    h, w = int(match[1]), int(match[2])
-    if h < MIN_SIZE or w < MIN_SIZE:
-        raise argparse.ArgumentTypeError(f"expected HxW with both sides >= {MIN_SIZE} like 128x416, got {text!r}")
-    return h, w
-
-
-def non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="scdepth-mini", description="SC-Depth (IJCV 2021) rebuilt small: demos and tools.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+def add(sub) -> None:
+    """Register demo, train and eval on the subparsers ``sub``."""
     demo = sub.add_parser("demo", help="losses and masks of SC-Depth on a synthetic snippet, with GT",
                           description="Render a synthetic snippet, warp it with ground-truth depth and "
                                       "pose, compute every loss term and mask, and write "
@@ -66,7 +39,6 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=_demo)
     _add_train(sub)
     _add_eval(sub)
-    return parser
 
 
 def _add_train(sub) -> None:
@@ -179,16 +151,3 @@ def _demo(args: argparse.Namespace) -> int:
           f"δ1 {m['a1']:.4f}, scale std {m['scale_std']:.4f}, Table-5 fitness {m['fitness']:.3f}")
     print(f"wrote {model.depth_figure}\nwrote {model.curves_figure}\nwrote {model.metrics_path}")
     return 0
-
-
-def main(argv: "list[str] | None" = None) -> int:
-    """Parse ``argv`` (default ``sys.argv[1:]``) and run the subcommand; returns the exit code.
-
-    Bad arguments exit with code 2 and an argparse message naming the option.
-    """
-    args = build_parser().parse_args(argv)
-    return args.func(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
