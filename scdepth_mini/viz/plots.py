@@ -199,3 +199,95 @@ def training_curves(history: Sequence[dict], validation: Sequence = (), *, smoot
         av.legend(fontsize=8)
     av.set(xlabel="step", title="held-out depth (paper protocol, median scaling)")
     return fig
+
+
+def error_map(err, title: str = "error", *, vmax: "float | None" = None, cmap: str = "viridis",
+              figsize: tuple[float, float] = (5.0, 2.4), dpi: float = 110) -> Figure:
+    """One error map (H,W) or (C,H,W) (channel mean) with a colour bar from 0 to ``vmax``
+    (default: the 99th percentile). Returns a Figure with one image axes (the bar is its inset)."""
+    opts = {"cmap": cmap} if vmax is None else {"cmap": cmap, "vmax": float(vmax)}
+    return image_grid([(title, err, "error", opts)], ncols=1, figsize=figsize, dpi=dpi)
+
+
+def _positions(name: str, T) -> np.ndarray:
+    """Camera centres (N,3) of camera-to-world poses (N,4,4) or (N,3,4)."""
+    a = np.asarray(T.detach().cpu() if hasattr(T, "detach") else T, dtype=float)
+    if a.ndim != 3 or a.shape[1:] not in ((4, 4), (3, 4)):
+        raise ValueError(f"{name}: expected camera-to-world poses (N,4,4) or (N,3,4), got {a.shape}")
+    return a[:, :3, 3]
+
+
+def trajectory_top_view(gt=None, est=None, *, upto: "int | None" = None, labels=("GT", "estimate"),
+                        ax=None, figsize: tuple[float, float] = (4.5, 4.5), dpi: float = 110) -> Figure:
+    """Top view (world x right, z up the page; the world's y points down) of T_w_c trajectories.
+
+    gt, est: (N,4,4) or (N,3,4) camera-to-world poses (either may be None); ``upto``: draw
+    frames 0..upto only, with a dot at the current camera. Returns the Figure (``ax``'s if
+    given); one Line2D per trajectory, labelled ``labels``.
+    """
+    if gt is None and est is None:
+        raise ValueError("gt: expected at least one of gt and est, got neither")
+    fig = ax.figure if ax is not None else Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    ax = ax if ax is not None else fig.add_subplot(1, 1, 1)
+    for name, T, label, style in (("gt", gt, labels[0], "k--"), ("est", est, labels[1], "C1-")):
+        if T is None:
+            continue
+        p = _positions(name, T)[: None if upto is None else upto + 1]
+        (line,) = ax.plot(p[:, 0], p[:, 2], style, lw=1.5, label=label)
+        if upto is not None and len(p):
+            ax.plot(p[-1:, 0], p[-1:, 2], "o", color=line.get_color(), ms=5)
+    ax.set(xlabel="x (m)", ylabel="z (m)", title="trajectory, top view", aspect="equal")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def tracked_keypoints(frames: Sequence[dict], *, figsize: tuple[float, float] = (8.0, 2.6),
+                      dpi: float = 110) -> Figure:
+    """Tracked keypoints and inliers per frame, keyframes marked, lost frames shaded.
+
+    frames: one dict per frame with "frame", "tracked", "inliers" and optionally "keyframe"
+    (bool) and "state" ("LOST" frames are shaded), the SLAM run's frames.json rows.
+    """
+    if not frames:
+        raise ValueError("frames: expected at least one frame, got none")
+    missing = [k for k in ("frame", "tracked", "inliers") if k not in frames[0]]
+    if missing:
+        raise ValueError(f"frames: expected keys frame, tracked, inliers in each row, missing {missing}")
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    x = np.array([f["frame"] for f in frames])
+    ax.plot(x, [f["tracked"] for f in frames], "C0-", label="tracked")
+    ax.plot(x, [f["inliers"] for f in frames], "C2-", label="inliers")
+    kf = [f["frame"] for f in frames if f.get("keyframe")]
+    if kf:
+        ax.vlines(kf, 0, 1, transform=ax.get_xaxis_transform(), colors="C3", lw=0.8, alpha=0.6, label="keyframe")
+    for f in frames:
+        if str(f.get("state", "")).upper() == "LOST":
+            ax.axvspan(f["frame"] - 0.5, f["frame"] + 0.5, color="0.8", lw=0)
+    ax.set(xlabel="frame", ylabel="keypoints", title="tracking")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def ablation_bars(results: dict, metrics: Sequence[str] = ("abs_rel", "a1"), *,
+                  figsize: tuple[float, float] = (7.0, 3.0), dpi: float = 110) -> Figure:
+    """Grouped bars, one group per metric (an axes each), one bar per variant.
+
+    results: {variant name: {metric: value}} (e.g. {"full": {...}, "no L_G": {...}}).
+    Returns a Figure with ``len(metrics)`` axes; bar heights are the values, labelled.
+    """
+    if not results:
+        raise ValueError("results: expected at least one variant, got none")
+    for name, row in results.items():
+        absent = [m for m in metrics if m not in row]
+        if absent:
+            raise ValueError(f"results[{name!r}]: expected metrics {list(metrics)}, missing {absent}")
+    fig = Figure(figsize=figsize, dpi=dpi, layout="constrained")
+    names = list(results)
+    for i, m in enumerate(metrics):
+        ax = fig.add_subplot(1, len(metrics), i + 1)
+        bars = ax.bar(range(len(names)), [float(results[n][m]) for n in names], color=[f"C{j}" for j in range(len(names))])
+        ax.bar_label(bars, fmt="%.3g", fontsize=7)
+        ax.set_xticks(range(len(names)), names, rotation=20, fontsize=8)
+        ax.set_title(m, fontsize=9)
+    return fig
