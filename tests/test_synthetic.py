@@ -189,3 +189,44 @@ def test_bad_inputs(kwargs, name):
 def test_unknown_scene_lists_valid_ones():
     with pytest.raises(ValueError, match="corridor.*room"):
         render_sequence("street", 2, 16, 16)
+
+
+def test_primitive_distances_exact():
+    from scdepth_mini.data.raycast import Box, Cylinder, Plane, Sphere, surface_distance
+    from scdepth_mini.data.scenes import rot_y
+    mat = None  # distance never reads the material
+    plane = Plane(np.array([0.0, -1.0, 0.0]), -1.5, mat)  # the road y = 1.5
+    np.testing.assert_allclose(plane.distance(np.array([[3.0, 1.0, 7.0], [0.0, 2.0, 0.0]])), [0.5, 0.5])
+    cyl = Cylinder((80.0, 0.0), 74.0, False, mat)
+    np.testing.assert_allclose(cyl.distance(np.array([[80.0, 5.0, 0.0], [0.0, 0.0, 0.0], [80.0, 0.0, 76.0]])),
+                               [74.0, 6.0, 2.0])
+    sph = Sphere(np.array([1.0, 2.0, 3.0]), 0.5, mat)
+    np.testing.assert_allclose(sph.distance(np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 5.0]])), [0.5, 1.5])
+    R = rot_y(np.pi / 6)
+    box = Box(np.array([1.0, 0.0, 2.0]), R, np.array([1.0, 2.0, 3.0]), mat)
+    local = np.array([[0.0, 0.0, 0.0],      # centre: nearest face is 1 m away (x)
+                      [0.0, 0.0, 3.5],      # 0.5 m beyond the +z face
+                      [1.3, 2.4, 0.0],      # outside an edge: sqrt(0.3² + 0.4²)
+                      [0.5, 1.9, 0.0]])     # inside, 0.1 m under the +y face
+    np.testing.assert_allclose(box.distance(local @ R.T + box.centre), [1.0, 0.5, 0.5, 0.1], atol=1e-12)
+    np.testing.assert_allclose(surface_distance([plane, sph], np.array([[1.0, 2.0, 3.0]])), [0.5])
+    with pytest.raises(ValueError, match=r"p: expected points of shape \(M,3\)"):
+        surface_distance([plane], np.zeros((4, 2)))
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_static_surfaces_hold_every_static_pixel(scene):
+    from scdepth_mini.data.raycast import surface_distance
+    from scdepth_mini.data.scenes import static_primitives
+    H, W = SMALL[scene]
+    seq = render_sequence(scene, 3, H, W, seed=4, num_moving=1)
+    prims = static_primitives(scene, 4)
+    for i in range(3):
+        pts = backproject_world(seq, i)[~seq.motion_masks[i]]  # (M,3) static pixels
+        rel = surface_distance(prims, pts) / seq.depths[i][~seq.motion_masks[i]]
+        assert rel.max() < 1e-5  # float32 depth: relative precision
+        centre = seq.T_w_c[i][:3, 3]
+        behind = centre + 1.05 * (pts - centre)  # 5 % further along each ray: off the surfaces
+        assert np.median(surface_distance(prims, behind) / seq.depths[i][~seq.motion_masks[i]]) > 1e-3
+    with pytest.raises(ValueError, match="scene: expected one of"):
+        static_primitives("garden", 0)

@@ -4,8 +4,11 @@ Every ray of a frame starts at the camera centre ``origin`` (world, metres) and 
 world direction ``R_w_c @ K^-1 [u, v, 1]``. Because the camera-frame direction has z = 1,
 the ray parameter ``t`` of a hit IS its z-depth; no conversion from ray length is needed.
 
-Primitives (frozen dataclasses): ``intersect(o, d) -> t`` (inf = miss) and
-``surface(p, light) -> (n . light, texture coordinates)`` at hit points p (M,3):
+Primitives (frozen dataclasses): ``intersect(o, d) -> t`` (inf = miss),
+``surface(p, light) -> (n . light, texture coordinates)`` at hit points p (M,3) and
+``distance(p) -> (M,)``, the unsigned Euclidean distance of world points p (M,3) to the
+primitive's surface (the whole unbounded surface for planes and cylinders);
+``surface_distance(prims, p)`` is the minimum over a list of primitives:
 
 - ``Plane``     ``n . X = offset``; ``n`` points to the side the camera is on.
 - ``Cylinder``  vertical (axis along world y), seen from outside (``inside=False``) or
@@ -85,6 +88,9 @@ class Plane:
     def surface(self, p, light):
         return np.full(len(p), float(self.normal_w @ light), p.dtype), p
 
+    def distance(self, p):
+        return np.abs(p @ self.normal_w - self.offset)
+
 
 @dataclass(frozen=True, eq=False)
 class Cylinder:
@@ -110,6 +116,9 @@ class Cylinder:
         r = np.hypot(x, z)
         n_dot_l = (x * float(light[0]) + z * float(light[2])) / r * (-1.0 if self.inside else 1.0)
         return n_dot_l, np.stack([r, p[:, 1], self.radius * np.arctan2(z, x)], axis=-1)
+
+    def distance(self, p):
+        return np.abs(np.hypot(p[:, 0] - self.centre_xz[0], p[:, 2] - self.centre_xz[1]) - self.radius)
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,6 +153,11 @@ class Box:
         n_b = np.where(mag >= mag.max(axis=1, keepdims=True), np.sign(rel), 0)  # (M,3) face normal
         return n_b @ (self.R_w_b.T @ light).astype(p.dtype), local
 
+    def distance(self, p):
+        q = np.abs((p - self.centre) @ self.R_w_b) - self.half  # (M,3) box frame, > 0 outside a slab
+        outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+        return outside + np.abs(np.minimum(q.max(axis=1), 0.0))  # inside: distance to the nearest face
+
 
 @dataclass(frozen=True, eq=False)
 class Sphere:
@@ -168,6 +182,27 @@ class Sphere:
     def surface(self, p, light):
         rel = p - self.centre.astype(p.dtype)
         return rel @ (light / self.radius).astype(p.dtype), rel
+
+    def distance(self, p):
+        return np.abs(np.linalg.norm(p - self.centre, axis=1) - self.radius)
+
+
+def surface_distance(prims, p: np.ndarray) -> np.ndarray:
+    """Unsigned distance (M,) of world points p (M,3) to the nearest surface of ``prims``.
+
+    The surfaces are taken whole, parts hidden inside another primitive included, so the
+    value is a lower bound of the distance to the visible scene (tight wherever the
+    primitives do not interpenetrate).
+    """
+    p = np.asarray(p, float)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"p: expected points of shape (M,3), got {p.shape}")
+    if not prims:
+        raise ValueError("prims: expected at least one primitive, got an empty list")
+    out = np.full(len(p), np.inf)
+    for prim in prims:
+        np.minimum(out, prim.distance(p), out=out)
+    return out
 
 
 def screen_windows(prims, T_c_w: np.ndarray, K: np.ndarray, height: int, width: int, near: float = 0.05):

@@ -172,6 +172,15 @@ def build_layout(scene: str, seed: int, num_moving: int):
     return static, _movers(scene, np.random.default_rng([seed, 1]), num_moving)
 
 
+def static_primitives(scene: str, seed: int) -> list:
+    """The primitives of ``scene`` that never move (those ``render_sequence(scene, ..., seed=seed)``
+    draws besides its movers, whatever ``num_moving``): ``surface_distance(prims, p)`` of
+    raycast.py measures a reconstruction against them."""
+    if scene not in MAX_DEPTH:
+        raise ValueError(f"scene: expected one of {sorted(MAX_DEPTH)}, got {scene!r}")
+    return build_layout(scene, seed, 0)[0]
+
+
 def path_params(seed: int) -> np.ndarray:
     """Random phases (8,) and frequency multipliers (8,) of the camera path, stacked (2,8)."""
     rng = np.random.default_rng([seed, 2])
