@@ -100,6 +100,7 @@ class Frame:
     K: np.ndarray
     T_c_w: "np.ndarray | None" = None
     map_ids: np.ndarray = field(default=None)  # type: ignore[assignment]
+    image_size: "tuple[int, int] | None" = None  # (H, W)
 
     def __post_init__(self):
         if self.map_ids is None:
@@ -135,4 +136,5 @@ def make_frame(index: int, img: np.ndarray, depth: "np.ndarray | None", K: np.nd
             raise ValueError(f"depth: expected shape {np.asarray(img).shape[:2]} (the image's), got {depth.shape}")
         d = keypoint_depth(depth, feats.uv)
         d = np.where(d <= max_depth, d, 0.0)
-    return Frame(index, feats, d, right_coordinate(feats.uv[:, 0], d, bf), np.asarray(K, np.float64))
+    return Frame(index, feats, d, right_coordinate(feats.uv[:, 0], d, bf), np.asarray(K, np.float64),
+                 image_size=tuple(np.asarray(img).shape[:2]))
