@@ -47,6 +47,7 @@ LAYERS = {
     "demo_model": 3,  # the model demo: a shipped or short-trained model, evaluated and drawn
     "demo": 3,  # the foundation demo: renders, runs the objective, draws with viz
     "slam": 3,  # slam/__init__.py re-exports the system
+    "pseudo_rgbd": 3,  # the bridge: network depth and PoseNet poses into slam (may import train, slam)
     "cli": 4,
     "__main__": 4,  # `python -m scdepth_mini`: calls cli.main
     "__init__": 4,  # scdepth_mini/__init__.py: the notebook-facing re-exports
@@ -70,6 +71,8 @@ ALLOWED: dict[str, set[str] | None] = {
     # evaluate loads checkpoints and predicts depth exactly as training does (train's functions)
     "evaluate": {u for u, layer in LAYERS.items() if layer <= 2} | {"train"},
     "demo_model": {u for u, layer in LAYERS.items() if layer <= 2} | {"train", "evaluate"},
+    "pseudo_rgbd": {u for u, layer in LAYERS.items() if layer <= 2}
+    | {"train", "demo_model", "slam", "slam.system", "slam.mono_vo", "fusion"},
     "cli": None,
     "__main__": {"cli"},
     "__init__": None,

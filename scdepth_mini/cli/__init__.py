@@ -15,7 +15,7 @@ import sys
 
 from scdepth_mini.cli.args import non_negative_int, parse_size  # noqa: F401  (re-exported)
 
-SUBCOMMAND_MODULES = ("core", "course", "viz")
+SUBCOMMAND_MODULES = ("core", "course", "viz", "slam")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -41,9 +41,8 @@ class _Problem:
             sel = self.kf_of == k
             e[sel], p_c, _ = residuals(T, pts[self.pt[sel]], self.uv[sel], self.ur[sel], self.K, self.bf)
             if jac:
-                J_pose[sel] = jacobians(p_c, self.K, self.bf)
+                J_pose[sel] = jacobians(p_c, self.K, self.bf, self.ur[sel] >= 0)
                 J_pt[sel] = J_pose[sel][:, :, :3] @ T[:3, :3]
-        J_pose[self.ur < 0, 2], J_pt[self.ur < 0, 2] = 0.0, 0.0
         return e, J_pose, J_pt
 
 

@@ -3,6 +3,8 @@
 Residual of one observation (REFERENCE_FACTS §10), with ``X_c = T_c_w X_w`` = (X, Y, Z):
     with depth (3 dof):    e = (u, v, u_R) − (fx X/Z + cx, fy Y/Z + cy, fx X/Z + cx − bf/Z)
     without depth (2 dof): e = (u, v) − (fx X/Z + cx, fy Y/Z + cy)
+"Without depth" means u_R < 0, as in ORB-SLAM2 (so a near point at the left border, where
+u − bf/d < 0, also counts as a 2-dof edge).
     χ² = invSigma2 · ‖e‖²   (invSigma2 = 1.2^(−2·octave))
 The robust kernel is Huber on the whole edge's χ² (δ² = 7.815 for 3 dof, 5.991 for 2 dof),
 applied as iteratively re-weighted least squares with weight ``min(1, δ/√χ²)`` — scipy's
@@ -59,8 +61,9 @@ def residuals(T_c_w, points_w, obs_uv, obs_ur, K, bf):
     return e, p_c, stereo
 
 
-def jacobians(p_c: np.ndarray, K: np.ndarray, bf: float) -> np.ndarray:
-    """∂e/∂ξ (M,3,6) of the residuals above (e = obs − pred, so the sign is negative)."""
+def jacobians(p_c: np.ndarray, K: np.ndarray, bf: float, stereo: "np.ndarray | None" = None) -> np.ndarray:
+    """∂e/∂ξ (M,3,6) of the residuals above (e = obs − pred, so the sign is negative); the
+    third row is zero where ``stereo`` (M,) is False (no depth: a 2-dof edge)."""
     fx, fy = K[0, 0], K[1, 1]
     x, y = p_c[:, 0], p_c[:, 1]
     z = np.where(p_c[:, 2] > 1e-6, p_c[:, 2], 1e-6)
@@ -74,7 +77,10 @@ def jacobians(p_c: np.ndarray, K: np.ndarray, bf: float) -> np.ndarray:
     d_x[:, 0, 4], d_x[:, 0, 5] = p_c[:, 2], -p_c[:, 1]
     d_x[:, 1, 3], d_x[:, 1, 5] = -p_c[:, 2], p_c[:, 0]
     d_x[:, 2, 3], d_x[:, 2, 4] = p_c[:, 1], -p_c[:, 0]
-    return -d_pred @ d_x
+    J = -d_pred @ d_x
+    if stereo is not None:
+        J[~stereo, 2] = 0.0
+    return J
 
 
 def huber_weight(chi2: np.ndarray, delta2: np.ndarray) -> np.ndarray:
@@ -102,8 +108,7 @@ def _lm(T, points_w, obs_uv, obs_ur, inv_s2, K, bf, use: np.ndarray, robust: boo
     e, p_c, _ = residuals(T, pts, uv, ur, K, bf)
     for _ in range(iters):
         w = s2 * (huber_weight(chi2_of(e, s2), delta2) if robust else 1.0)
-        J = jacobians(p_c, K, bf)
-        J[ur < 0, 2] = 0.0
+        J = jacobians(p_c, K, bf, ur >= 0)
         sw = np.sqrt(w)[:, None, None]
         Jw = (J * sw).reshape(-1, 6)
         ew = (e * sw[:, :, 0]).reshape(-1)

@@ -1,0 +1,71 @@
+"""``scdepth-mini slam``: Pseudo-RGBD SLAM (or the monocular baseline) on a rendered scene.
+
+    scdepth-mini slam --scene corridor --depth gt|model|none --init motion|posenet --out DIR
+
+writes both trajectory formats, metrics.json, frames.json, the map and two plots to DIR
+(:func:`scdepth_mini.pseudo_rgbd.write_run`); ``scdepth-mini viz slam --run DIR`` shows it.
+"""
+from __future__ import annotations
+
+import os
+import sys
+
+from scdepth_mini.cli.args import non_negative_int, parse_size
+from scdepth_mini.data import SCENES
+
+FAST_FRAMES = 30  # SCDEPTH_FAST=1: a short video
+
+
+def add(sub) -> None:
+    """Register ``slam`` on the subparsers ``sub``."""
+    p = sub.add_parser("slam", help="Pseudo-RGBD SLAM with GT, learned or no depth on a synthetic scene",
+                       description="Track a held-out rendered video with ORB features + depth (SC-Depth §5) "
+                                   "and write trajectories, metrics and plots to --out.")
+    p.add_argument("--scene", choices=SCENES, default="corridor")
+    p.add_argument("--depth", choices=("gt", "model", "none"), default="gt",
+                   help="depth source: ground truth, the checkpoint's DepthNet, or none (monocular baseline)")
+    p.add_argument("--init", choices=("motion", "posenet"), default="motion",
+                   help="pose prior per frame: constant-velocity model or PoseNet's relative pose")
+    p.add_argument("--checkpoint", default=None, help="default: the shipped <scene>_full checkpoint")
+    p.add_argument("--frames", type=non_negative_int, default=None,
+                   help=f"video length (default 300; {FAST_FRAMES} with SCDEPTH_FAST=1)")
+    p.add_argument("--seed", type=non_negative_int, default=1000, help="scene seed (default 1000, held out)")
+    p.add_argument("--size", type=parse_size, default=None, metavar="HxW", help="default: the scene's size")
+    p.add_argument("--features", type=int, default=2000, help="ORB features per frame (default 2000)")
+    p.add_argument("--local-ba", action="store_true", help="windowed local bundle adjustment at keyframes")
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=_slam)
+
+
+def _slam(args) -> int:
+    import dataclasses
+
+    from scdepth_mini.pseudo_rgbd import run_scene, write_run
+    from scdepth_mini.slam.tracking import TrackerConfig
+    fast = os.environ.get("SCDEPTH_FAST", "") not in ("", "0")
+    frames = args.frames if args.frames is not None else (FAST_FRAMES if fast else 300)
+    if frames < 3:
+        print(f"scdepth-mini slam: error: argument --frames: expected at least 3, got {frames}", file=sys.stderr)
+        return 2
+    cfg = dataclasses.replace(TrackerConfig(), local_ba=args.local_ba)
+    try:
+        run = run_scene(args.scene, args.depth, args.init, frames=frames, seed=args.seed, size=args.size,
+                        checkpoint=args.checkpoint, n_features=args.features, config=cfg, progress=True)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"scdepth-mini slam: error: {e}", file=sys.stderr)
+        return 2
+    paths = write_run(run, args.out)
+    m, r = run.metrics, run.result
+    print(f"{args.scene}, {frames} frames, depth {args.depth}, prior {args.init}: "
+          f"tracked {100 * m['tracked_fraction']:.0f} % of frames, LOST {sum(s == 'LOST' for s in r.state)}, "
+          f"initialised at frame {r.initialized_at}")
+    if "ate_se3_m" in m:
+        print(f"ATE se3 {m['ate_se3_m']:.3f} m ({m['ate_se3_pct']:.2f} % of {m['path_m']:.1f} m), "
+              f"sim3 {m['ate_sim3_m']:.3f} m ({m['ate_sim3_pct']:.2f} %)")
+    if r.initialized_at < 0 and args.depth != "none":
+        print(f"never initialised: every frame had fewer than {cfg.min_init_points} ORB keypoints with depth "
+              "(try a larger --size or more --features)")
+    for note in run.notes:
+        print(note)
+    print(f"wrote {len(paths)} files to {args.out}")
+    return 0

@@ -1,0 +1,185 @@
+"""SC-Depth's networks feeding the SLAM: a rendered video → depth source × pose prior → run.
+
+``run_scene(scene, depth="gt"|"model"|"none", init="motion"|"posenet")`` renders a held-out
+sequence, gets depth from GT or a checkpoint's DepthNet (run at its training size, upsampled
+bilinearly to the SLAM's image size), optionally PoseNet's relative poses as the motion
+prior, and runs :func:`scdepth_mini.slam.run_slam` (or the monocular baseline for
+``depth="none"``). ``slam/`` itself never sees a network: this module is the bridge.
+
+Poses are camera-to-world ``T_w_c`` (N,4,4); PoseNet(tgt=frame i, src=frame i−1) returns
+T_{i−1}_i, the "pose_guess" the tracker takes. Network depth has the network's own scale;
+with GT depth and a PoseNet prior the PoseNet translation is rescaled by the median ratio of
+GT to predicted depth on frame 0 (stated in the run's ``notes``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from scdepth_mini.data import DEFAULT_SIZES, render_sequence
+from scdepth_mini.data.tensors import images_to_tensor, normalize
+from scdepth_mini.geometry import pose_vec_to_mat
+from scdepth_mini.metrics.trajectory import ate
+from scdepth_mini.slam import run_mono_vo, run_slam
+from scdepth_mini.slam.tracking import TrackerConfig
+from scdepth_mini.train import load_checkpoint, predict_depths
+
+DEPTH_SOURCES = ("gt", "model", "none")
+INITS = ("motion", "posenet")
+
+
+@dataclass(frozen=True)
+class NetworkVideo:
+    """depths (N,H,W) at the video's size; rel_poses (N,4,4), entry i = T_{i−1}_i (entry 0 = I);
+    T_w_c (N,4,4) chained PoseNet trajectory (frame 0 = world)."""
+    depths: np.ndarray
+    rel_poses: np.ndarray
+    T_w_c: np.ndarray
+
+
+@torch.no_grad()
+def network_video(depth_net, pose_net, images: np.ndarray, net_size: "tuple[int, int]") -> NetworkVideo:
+    """Run DepthNet on every frame and PoseNet on consecutive pairs of (N,H,W,3) uint8 images;
+    the networks see the frames resized to ``net_size`` (H, W)."""
+    x = images_to_tensor(images)
+    h, w = x.shape[-2:]
+    small = F.interpolate(x, size=net_size, mode="bilinear", align_corners=False)
+    depth = predict_depths(depth_net, small)
+    depth = F.interpolate(depth, size=(h, w), mode="bilinear", align_corners=False)[:, 0].double().numpy()
+    pose_net.eval()
+    norm = normalize(small)
+    vecs = [pose_net(norm[i:i + 1], norm[i - 1:i]) for i in range(1, len(norm))]
+    rel = np.tile(np.eye(4), (len(images), 1, 1))
+    if vecs:
+        rel[1:] = pose_vec_to_mat(torch.cat(vecs).double()).numpy()  # float64: chains stay rigid
+    return NetworkVideo(depth, rel, chain(rel))
+
+
+def chain(rel_poses: np.ndarray) -> np.ndarray:
+    """T_w_c (N,4,4) from relative poses T_{i−1}_i (entry 0 ignored): T_w_i = T_w_{i−1} T_{i−1}_i."""
+    out = np.tile(np.eye(4), (len(rel_poses), 1, 1))
+    for i in range(1, len(rel_poses)):
+        out[i] = out[i - 1] @ rel_poses[i]
+    return out
+
+
+@dataclass(frozen=True)
+class SceneRun:
+    """One run: the rendered sequence, what fed the tracker, its result and metrics."""
+    scene: str
+    depth: str
+    init: str
+    seq: object
+    result: object
+    metrics: dict
+    posenet_T_w_c: "np.ndarray | None" = None
+    depths: "np.ndarray | None" = None
+    notes: tuple = field(default_factory=tuple)
+
+
+def trajectory_metrics(gt: np.ndarray, est: np.ndarray) -> dict:
+    """ATE (se3, sim3; metres and % of the GT path) over the tracked (finite) frames."""
+    ok = np.isfinite(est).all(axis=(1, 2))
+    out = {"tracked_fraction": float(ok.mean())}
+    if ok.sum() < 3:
+        return out
+    path = float(np.linalg.norm(np.diff(gt[ok][:, :3, 3], axis=0), axis=1).sum())
+    out["path_m"] = path
+    for align in ("se3", "sim3"):
+        e = ate(gt[ok], est[ok], align)
+        out[f"ate_{align}_m"], out[f"ate_{align}_pct"] = e, 100 * e / path if path > 0 else float("nan")
+    return out
+
+
+def run_scene(scene: str = "corridor", depth: str = "gt", init: str = "motion", *, frames: int = 300,
+              seed: int = 1000, size: "tuple[int, int] | None" = None, checkpoint=None,
+              n_features: int = 2000, config: TrackerConfig = TrackerConfig(), progress: bool = False,
+              seq=None) -> SceneRun:
+    """Render ``scene`` and track it; see the module docstring. ``checkpoint``: a path (default
+    the shipped ``<scene>_full``) used for depth="model" and/or init="posenet"; ``seq``: an
+    already rendered Sequence of ``scene`` to use instead of rendering (frames/seed/size unused)."""
+    if depth not in DEPTH_SOURCES:
+        raise ValueError(f"depth: expected one of {DEPTH_SOURCES}, got {depth!r}")
+    if init not in INITS:
+        raise ValueError(f"init: expected one of {INITS}, got {init!r}")
+    h, w = size or DEFAULT_SIZES[scene]
+    seq = seq if seq is not None else render_sequence(scene, frames, h, w, seed=seed)
+    gt = np.linalg.inv(seq.T_w_c[0]) @ seq.T_w_c  # frame 0 = world, as the tracker's
+    net = _networks_for(scene, seq, checkpoint) if depth == "model" or init == "posenet" else None
+    notes = []
+    if depth == "none":
+        result = run_mono_vo(seq.images, seq.K, n_features=n_features, progress=progress)
+        return SceneRun(scene, depth, init, seq, result, trajectory_metrics(gt, result.T_w_c),
+                        net.T_w_c if net else None, None, ("monocular baseline: scale 1 from the first pair",))
+    depths = seq.depths if depth == "gt" else net.depths
+    guesses = None
+    if init == "posenet":
+        guesses = net.rel_poses.copy()
+        if depth == "gt":
+            s = _gt_over_pred(seq.depths[0], net.depths[0])
+            guesses[:, :3, 3] *= s
+            notes.append(f"PoseNet translations scaled by {s:.4g} (median GT/predicted depth, frame 0)")
+    result = run_slam(seq.images, depths, seq.K, guesses, n_features=n_features, config=config, progress=progress)
+    return SceneRun(scene, depth, init, seq, result, trajectory_metrics(gt, result.T_w_c),
+                    net.T_w_c if net else None, depths, tuple(notes))
+
+
+def _networks_for(scene: str, seq, checkpoint) -> NetworkVideo:
+    from scdepth_mini.demo_model import shipped_checkpoint
+    depth_net, pose_net, cfg = load_checkpoint(checkpoint or shipped_checkpoint(scene))
+    return network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width))
+
+
+def _gt_over_pred(gt: np.ndarray, pred: np.ndarray) -> float:
+    valid = gt > 0
+    return float(np.median(gt[valid]) / np.median(pred[valid]))
+
+
+def write_run(run: SceneRun, out_dir) -> dict:
+    """Write a run to ``out_dir``: est/gt trajectories in TUM and KITTI formats (estimate: the
+    tracked frames only; TUM timestamps = frame numbers), metrics.json, frames.json,
+    map_points.npy, keyframes.json, trajectory.png (top view) and tracking.png (tracked
+    keypoints per frame, the paper's Fig. 9 in miniature). Returns {name: path}."""
+    import json
+    from pathlib import Path
+
+    from scdepth_mini.metrics.trajectory_io import write_trajectory
+    from scdepth_mini.viz.plots import save_figure, trajectory_top_view, tracked_keypoints
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    res, gt = run.result, np.linalg.inv(run.seq.T_w_c[0]) @ run.seq.T_w_c
+    ok = np.flatnonzero(np.isfinite(res.T_w_c).all(axis=(1, 2)))
+    paths = {n: out / n for n in ("est_tum.txt", "est_kitti.txt", "gt_tum.txt", "gt_kitti.txt", "metrics.json",
+                                  "frames.json", "map_points.npy", "keyframes.json", "trajectory.png", "tracking.png")}
+    if len(ok):
+        write_trajectory(paths["est_tum.txt"], res.T_w_c[ok], "tum", timestamps=ok.astype(float))
+        write_trajectory(paths["est_kitti.txt"], res.T_w_c[ok], "kitti")
+    write_trajectory(paths["gt_tum.txt"], gt, "tum")
+    write_trajectory(paths["gt_kitti.txt"], gt, "kitti")
+    frames = _frame_rows(res)
+    meta = dict(scene=run.scene, depth=run.depth, init=run.init, frames=len(gt), tracked_frames=ok.tolist()
+                if len(ok) < len(gt) else "all", notes=list(run.notes), **run.metrics)
+    paths["metrics.json"].write_text(json.dumps(meta, indent=1))
+    paths["frames.json"].write_text(json.dumps(frames))
+    np.save(paths["map_points.npy"], getattr(res, "map_points", np.zeros((0, 3))))
+    paths["keyframes.json"].write_text(json.dumps([int(k) for k in getattr(res, "keyframes", ())]))
+    save_figure(trajectory_top_view(gt, res.T_w_c[ok] if len(ok) else None, labels=("GT", _label(run))),
+                paths["trajectory.png"])
+    save_figure(tracked_keypoints(frames), paths["tracking.png"])
+    return {k: v for k, v in paths.items() if v.exists()}
+
+
+def _label(run: SceneRun) -> str:
+    return "monocular VO" if run.depth == "none" else f"{run.depth} depth, {run.init} prior"
+
+
+def _frame_rows(res) -> list:
+    """Per-frame dicts for frames.json (both SlamResult and MonoVOResult)."""
+    if hasattr(res, "frames"):
+        return res.frames()
+    return [dict(frame=i, state=s, tracked=int(res.tracked[i]), inliers=int(res.inliers[i]),
+                 keyframe=False, seconds=float(res.seconds[i])) for i, s in enumerate(res.state)]

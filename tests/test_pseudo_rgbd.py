@@ -1,0 +1,76 @@
+"""The bridge from the networks to the SLAM (pseudo_rgbd) and `scdepth-mini slam`."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from scdepth_mini import cli
+from scdepth_mini.data import render_sequence
+from scdepth_mini.demo_model import shipped_checkpoint
+from scdepth_mini.geometry import pose_vec_to_mat
+from scdepth_mini.metrics.trajectory_io import read_trajectory
+from scdepth_mini.pseudo_rgbd import chain, network_video, run_scene, trajectory_metrics
+from scdepth_mini.train import load_checkpoint
+
+
+def test_chain_composes_relative_poses():
+    vec = torch.tensor([[0.1, 0.0, 0.5, 0.0, 0.02, 0.0]] * 4, dtype=torch.float64)
+    rel = np.concatenate([np.eye(4)[None], pose_vec_to_mat(vec).numpy()])
+    T = chain(rel)
+    assert np.allclose(T[0], np.eye(4))
+    assert np.allclose(T[4], np.linalg.matrix_power(rel[1], 4))
+
+
+def test_network_video_shapes_and_posenet_direction():
+    depth_net, pose_net, cfg = load_checkpoint(shipped_checkpoint("corridor"))
+    seq = render_sequence("corridor", 3, 64, 208, seed=5)
+    net = network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width))
+    assert net.depths.shape == (3, 64, 208) and (net.depths > 0).all()
+    assert np.allclose(net.rel_poses[0], np.eye(4)) and np.allclose(net.T_w_c[2], net.rel_poses[1] @ net.rel_poses[2])
+    # the camera drives forward (+z in its own frame): T_{i-1}_i moves the camera ahead
+    assert (net.rel_poses[1:, 2, 3] > 0).all()
+
+
+def test_trajectory_metrics_ignore_untracked_frames():
+    gt = np.tile(np.eye(4), (5, 1, 1))
+    gt[:, 0, 3] = np.arange(5.0)
+    est = gt.copy()
+    est[:, 0, 3] *= 2.0
+    est[0] = np.nan
+    m = trajectory_metrics(gt, est)
+    assert m["tracked_fraction"] == 0.8 and m["path_m"] == pytest.approx(3.0)
+    assert m["ate_sim3_m"] == pytest.approx(0.0, abs=1e-9) and m["ate_se3_m"] > 0.5
+
+
+def test_run_scene_rejects_unknown_sources():
+    with pytest.raises(ValueError, match="depth: expected one of"):
+        run_scene("corridor", depth="lidar", frames=3)
+    with pytest.raises(ValueError, match="init: expected one of"):
+        run_scene("corridor", init="imu", frames=3)
+
+
+@pytest.mark.parametrize("depth,init", [("gt", "motion"), ("model", "posenet"), ("none", "motion")])
+def test_cli_slam_writes_a_run(tmp_path, depth, init):
+    out = tmp_path / depth
+    assert cli.main(["slam", "--scene", "corridor", "--depth", depth, "--init", init, "--frames", "12",
+                     "--out", str(out)]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["depth"] == depth and metrics["frames"] == 12
+    frames = json.loads((out / "frames.json").read_text())
+    assert [f["frame"] for f in frames] == list(range(12))
+    gt = read_trajectory(out / "gt_tum.txt", "tum")
+    assert len(gt.T_w_c) == 12 and np.allclose(gt.T_w_c[0], np.eye(4), atol=1e-6)
+    for name in ("trajectory.png", "tracking.png", "gt_kitti.txt"):
+        assert (out / name).stat().st_size > 0
+    if depth != "none":
+        est = read_trajectory(out / "est_kitti.txt", "kitti")
+        assert len(est.T_w_c) == 12 and metrics["tracked_fraction"] == 1.0
+        assert np.load(out / "map_points.npy").shape[1] == 3
+
+
+def test_cli_slam_bad_frames(capsys):
+    assert cli.main(["slam", "--frames", "2", "--out", "/tmp/never"]) == 2
+    assert "--frames: expected at least 3" in capsys.readouterr().err
