@@ -3,6 +3,7 @@
 #   make demo    set up .venv (first time only) and run the main demo into outputs/
 #   make test    set up .venv (first time only) and run the test suite in fast mode
 #   make lab     open the course (book/) in JupyterLab
+#   make release / student / grade   the instructor's commands (docs/INSTRUCTORS.md)
 #   make bench   install the dev tools, run every benchmark, rewrite the README's table
 #   make bench-long  the from-scratch training benchmarks (long: corridor run, ablation)
 #   make clean   remove generated outputs and caches (make distclean also removes .venv)
@@ -26,7 +27,7 @@ SETUPTOOLS_PIN := setuptools==84.2.1
 KERNEL_NAME    := scdepth-mini
 KERNEL_DISPLAY := Python (scdepth-mini)
 
-.PHONY: setup demo test lab bench bench-long clean distclean
+.PHONY: setup demo test lab release student grade bench bench-long clean distclean
 
 # --- set-up --------------------------------------------------------------------------
 # A file target: re-running is a no-op until requirements.txt or pyproject.toml changes.
@@ -57,9 +58,22 @@ test: $(STAMP)
 	SCDEPTH_FAST=1 OMP_NUM_THREADS=$(THREADS) $(PY) -m pytest -q
 
 # serve-local: the inline rerun viewers load their assets from the venv, not the network.
-# (the repository root until the book/ chapters exist)
 lab: $(STAMP)
-	RERUN_NOTEBOOK_ASSET=serve-local $(VENV)/bin/jupyter lab $$(test -d book && echo book/)
+	RERUN_NOTEBOOK_ASSET=serve-local $(VENV)/bin/jupyter lab book/
+
+# --- the course (docs/INSTRUCTORS.md) ----------------------------------------------------
+# release: exercises/ from solutions/ (byte-stable); student: the bundle a student receives.
+# grade:   make grade SUBMISSIONS=folder/  -> grades.csv, grades.json, feedback/
+SUBMISSIONS ?= submissions
+release: $(STAMP)
+	$(VENV)/bin/scdepth-mini release
+
+student: $(STAMP)
+	$(VENV)/bin/scdepth-mini release --student dist/student
+
+grade: $(STAMP)
+	OMP_NUM_THREADS=1 $(VENV)/bin/scdepth-mini grade $(SUBMISSIONS) --out grades.csv --json grades.json \
+		--feedback feedback --jobs 2
 
 # Each benchmarks/bench_*.py prints its figures and writes outputs/bench/<name>.json;
 # report.py merges them into benchmarks/results.json and rewrites the README's table.

@@ -17,3 +17,30 @@ from scdepth_mini.objective import LossConfig, LossTerms, PairTerms, pair_terms,
 from scdepth_mini.warp import WarpResult, inverse_warp, uv_to_grid
 
 __version__ = "0.1.0"
+
+# Heavier parts (OpenCV, scikit-image, the networks) load on first use, so that
+# ``import scdepth_mini`` stays quick: ``scdepth_mini.run_slam`` imports slam.system then.
+_LAZY = {
+    "PseudoRGBDSLAM": "scdepth_mini.slam.system", "SlamResult": "scdepth_mini.slam.system",
+    "run_slam": "scdepth_mini.slam.system", "TrackerConfig": "scdepth_mini.slam.tracking",
+    "MonoVO": "scdepth_mini.slam.mono_vo", "run_mono_vo": "scdepth_mini.slam.mono_vo",
+    "TSDFVolume": "scdepth_mini.fusion", "Mesh": "scdepth_mini.fusion", "fuse": "scdepth_mini.fusion",
+    "frustum_bounds": "scdepth_mini.fusion", "write_ply": "scdepth_mini.fusion", "read_ply": "scdepth_mini.fusion",
+    "run_scene": "scdepth_mini.pseudo_rgbd", "network_video": "scdepth_mini.pseudo_rgbd",
+    "render_sequence": "scdepth_mini.data", "DepthNet": "scdepth_mini.models", "PoseNet": "scdepth_mini.models",
+    "depth_errors": "scdepth_mini.metrics", "ate": "scdepth_mini.metrics.trajectory",
+    "umeyama_alignment": "scdepth_mini.metrics.trajectory", "rpe": "scdepth_mini.metrics.trajectory",
+    "kitti_odometry_errors": "scdepth_mini.metrics.odometry", "registration_metrics": "scdepth_mini.metrics",
+    "TrainConfig": "scdepth_mini.train", "load_checkpoint": "scdepth_mini.train",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'scdepth_mini' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + list(_LAZY))
