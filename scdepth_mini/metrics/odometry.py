@@ -1,5 +1,6 @@
 """Odometry benchmarks of the SC-Depth tables (REFERENCE_FACTS §7): the KITTI odometry
-segment errors (t_err %, r_err deg/100 m) and the 5-frame SfMLearner snippet errors.
+segment errors (t_err %, r_err deg/100 m), the 5-frame SfMLearner snippet errors, and the
+scale drift of a monocular estimate (segment length ratios, ``scale_drift``).
 
 Trajectories are camera-to-world ``T_w_c`` (N,4,4) or (N,3,4), metres, numpy or torch;
 they are checked by ``metrics.trajectory.as_poses`` (rigid, finite).
@@ -144,3 +145,35 @@ def snippet_pose_error(gt, pred) -> SnippetPoseError:
                                     R[:, 0, 2] - R[:, 2, 0]], axis=1), axis=1)
     re = float(np.mean(np.arctan2(sin2, np.trace(R, axis1=1, axis2=2) - 1)))
     return SnippetPoseError(ate=ate, re=re, scale=s)
+
+
+@dataclass(frozen=True)
+class ScaleDrift:
+    """Scale of the estimate along the path: ratio = ‖Δp_est‖ / ‖Δp_gt‖ per segment."""
+
+    start: np.ndarray  # (M,) first frame of each segment (i, i + step)
+    ratio: np.ndarray  # (M,) estimated / GT translation length of each segment
+    drift: float  # ratio[-1] / ratio[0]: > 1 the scale grew, < 1 it shrank
+    spread: float  # max(ratio) / min(ratio) >= 1
+
+
+def scale_drift(gt_T_w_c: np.ndarray, est_T_w_c: np.ndarray, step: int = 10) -> ScaleDrift:
+    """Segment scale ratios of an estimate (N,4,4, NaN = untracked) against GT (N,4,4).
+
+    Segments are (i, i + step) for i = 0, step, 2·step, ... with both poses finite and a GT
+    translation > 1e-6 m. A constant ratio (any value) means no drift.
+    """
+    gt, est = np.asarray(gt_T_w_c, np.float64), np.asarray(est_T_w_c, np.float64)
+    if gt.ndim != 3 or gt.shape[1:] != (4, 4) or est.shape != gt.shape:
+        raise ValueError(f"est_T_w_c: expected the shape of gt_T_w_c (N,4,4), got {est.shape} vs {gt.shape}")
+    if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or step < 1:
+        raise ValueError(f"step: expected an integer >= 1, got {step!r}")
+    i = np.arange(0, len(gt) - step, step)
+    d_gt = np.linalg.norm(gt[i + step, :3, 3] - gt[i, :3, 3], axis=1)
+    d_est = np.linalg.norm(est[i + step, :3, 3] - est[i, :3, 3], axis=1)
+    keep = np.isfinite(d_est) & (d_gt > 1e-6)
+    if keep.sum() < 2:
+        raise ValueError(f"est_T_w_c: expected >= 2 segments of {step} frames with finite poses "
+                         f"and GT motion, got {int(keep.sum())}")
+    r = d_est[keep] / d_gt[keep]
+    return ScaleDrift(i[keep], r, float(r[-1] / r[0]), float(r.max() / max(r.min(), 1e-12)))

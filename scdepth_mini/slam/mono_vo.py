@@ -27,6 +27,7 @@ from typing import Callable
 import cv2
 import numpy as np
 
+from scdepth_mini.metrics.odometry import ScaleDrift, scale_drift  # noqa: F401  (re-exported)
 from scdepth_mini.metrics.trajectory import ate
 from scdepth_mini.slam.frame import DEFAULT_FEATURES, Frame, make_frame, make_orb
 
@@ -52,38 +53,6 @@ class MonoVOResult:
     def valid(self) -> np.ndarray:
         """(N,) bool, True where a pose was estimated."""
         return np.isfinite(self.T_w_c).all(axis=(1, 2))
-
-
-@dataclass(frozen=True)
-class ScaleDrift:
-    """Scale of the estimate along the path: ratio = ‖Δp_est‖ / ‖Δp_gt‖ per segment."""
-
-    start: np.ndarray  # (M,) first frame of each segment (i, i + step)
-    ratio: np.ndarray  # (M,) estimated / GT translation length of each segment
-    drift: float  # ratio[-1] / ratio[0]: > 1 the scale grew, < 1 it shrank
-    spread: float  # max(ratio) / min(ratio) >= 1
-
-
-def scale_drift(gt_T_w_c: np.ndarray, est_T_w_c: np.ndarray, step: int = 10) -> ScaleDrift:
-    """Segment scale ratios of an estimate (N,4,4, NaN = untracked) against GT (N,4,4).
-
-    Segments are (i, i + step) for i = 0, step, 2·step, ... with both poses finite and a GT
-    translation > 1e-6 m. A constant ratio (any value) means no drift.
-    """
-    gt, est = np.asarray(gt_T_w_c, np.float64), np.asarray(est_T_w_c, np.float64)
-    if gt.ndim != 3 or gt.shape[1:] != (4, 4) or est.shape != gt.shape:
-        raise ValueError(f"est_T_w_c: expected the shape of gt_T_w_c (N,4,4), got {est.shape} vs {gt.shape}")
-    if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or step < 1:
-        raise ValueError(f"step: expected an integer >= 1, got {step!r}")
-    i = np.arange(0, len(gt) - step, step)
-    d_gt = np.linalg.norm(gt[i + step, :3, 3] - gt[i, :3, 3], axis=1)
-    d_est = np.linalg.norm(est[i + step, :3, 3] - est[i, :3, 3], axis=1)
-    keep = np.isfinite(d_est) & (d_gt > 1e-6)
-    if keep.sum() < 2:
-        raise ValueError(f"est_T_w_c: expected >= 2 segments of {step} frames with finite poses "
-                         f"and GT motion, got {int(keep.sum())}")
-    r = d_est[keep] / d_gt[keep]
-    return ScaleDrift(i[keep], r, float(r[-1] / r[0]), float(r.max() / max(r.min(), 1e-12)))
 
 
 def tracked_ate(gt_T_w_c: np.ndarray, result: MonoVOResult, align: str = "sim3",
