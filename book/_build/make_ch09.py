@@ -1,0 +1,401 @@
+"""Write book/09_evaluation_and_ablation.ipynb: no outputs, nbformat 4.5, stable cell ids.
+
+Run from anywhere: ``.venv/bin/python book/_build/make_ch09.py``. ``--check`` only compares. The
+notebook is the generated artefact; edit this script, not the notebook.
+"""
+from __future__ import annotations
+
+import sys
+import textwrap
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import nbgen  # noqa: E402  (book/_build/nbgen.py: render() and main() shared by the chapters)
+
+CHAPTER, NAME = "09", "09_evaluation_and_ablation.ipynb"
+CELLS: list[tuple[str, str]] = []
+
+
+def md(text: str) -> None:
+    CELLS.append(("markdown", textwrap.dedent(text).strip("\n")))
+
+
+def code(text: str) -> None:
+    CELLS.append(("code", textwrap.dedent(text).strip("\n")))
+
+
+
+md("""
+# 09 · Evaluation and the ablation
+
+How good is the depth, and is it **scale-consistent**? This chapter evaluates the shipped
+checkpoints the way the paper does and then asks the paper's central question in miniature:
+
+* **depth errors** (paper §5.2, Table 1): AbsRel, SqRel, RMSE, RMSE log, δ1..δ3 with the
+  release's protocol — and why every monocular number is **median-scaled** per image;
+* **scale consistency over a video**: the per-frame median-scaling ratios, and the paper's
+  **Table 5** depth-consistency test (register one frame's back-projected depth onto the
+  next; fitness, RMSE, #correspondences) — the full model vs the model trained without $L_G$;
+* **Table 2 in miniature**: the loss/mask ablation, with an honest account of which of the
+  paper's claims reproduce at this tiny scale.
+""")
+
+code("""
+%matplotlib inline
+import json
+import os
+import time
+from dataclasses import replace
+from pathlib import Path
+
+FAST = os.environ.get("SCDEPTH_FAST", "0") not in ("", "0")
+
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+from IPython.display import display
+from tqdm.auto import tqdm
+
+from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
+from scdepth_mini.demo_model import ASSETS, shipped_checkpoint
+from scdepth_mini.evaluate import evaluate_networks, video_consistency
+from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
+from scdepth_mini.train import TrainConfig, load_checkpoint, predict_depths, train
+from scdepth_mini.viz import image_grid
+
+torch.set_num_threads(2)
+T_START = time.perf_counter()
+REPO = Path(ASSETS).resolve().parents[1]          # the repository root (benchmarks/ lives there)
+print("fast mode:", FAST)
+""")
+
+md("""
+## 1 · Depth errors, the paper protocol and median scaling
+
+A monocular network learns depth only up to one unknown global scale, so the evaluation
+multiplies each predicted map by $\\operatorname{median}(D_{gt}) / \\operatorname{median}(D_{pred})$
+before computing the errors. The release's published-table script (`protocol="paper"`)
+resizes the prediction to the GT size through inverse depth, keeps pixels with
+$10^{-3} < D_{gt} < 80$ m inside the Garg crop (KITTI; our corridor imitates it),
+median-scales and *then* clamps to $[10^{-3}, 80]$. The held-out video is a layout the
+networks never saw (seed 1000).
+""")
+
+code("""
+FRAMES = 16 if FAST else 40
+nets = {v: load_checkpoint(shipped_checkpoint("corridor", v)) for v in ("full", "no_lg")}
+cfg = nets["full"][2]
+seq = render_sequence("corridor", FRAMES, cfg.height, cfg.width, seed=1000, num_moving=cfg.num_moving)
+imgs, gt = images_to_tensor(seq.images), torch.from_numpy(seq.depths)[:, None]
+preds = {v: predict_depths(n[0], imgs) for v, n in nets.items()}          # (N,1,H,W), arbitrary scale
+
+rows = {"paper protocol": depth_errors(gt, preds["full"], "kitti", "paper"),
+        "train protocol": depth_errors(gt, preds["full"], "kitti", "train"),
+        "paper, no median scaling": depth_errors(gt, preds["full"], "kitti", "paper", median_scaling=False)}
+print(f"corridor_full on {FRAMES} held-out frames")
+print(f"{'':<26}{'AbsRel':>8}{'SqRel':>8}{'RMSE':>8}{'RMSElog':>9}{'δ1':>7}{'δ2':>7}{'δ3':>7}")
+for name, e in rows.items():
+    print(f"{name:<26}{e.abs_rel:>8.3f}{e.sq_rel:>8.3f}{e.rmse:>8.3f}{e.rmse_log:>9.3f}{e.a1:>7.3f}{e.a2:>7.3f}{e.a3:>7.3f}")
+record = json.loads((Path(ASSETS) / "corridor_full.json").read_text())["metrics"]
+print(f"\\nrecorded with the checkpoint (40 frames): AbsRel {record['abs_rel']:.4f}, δ1 {record['a1']:.4f}"
+      + ("" if FAST else f"  — recomputed now: {rows['paper protocol'].abs_rel:.4f}"))
+print(f"median scale factor: {np.median(rows['paper protocol'].scale):.1f} (one network depth unit ≈ {np.median(rows['paper protocol'].scale):.0f} m)")
+""")
+
+md("""
+The release's two protocols differ in minimum depth (1e-3 vs 0.1), resizing (inverse-depth
+bilinear vs nearest), crop (NYU) and the order of clamping and scaling. On our synthetic
+corridor they agree to three decimals: the GT is dense, never below 0.1 m, and at the
+prediction's size, so none of those choices bites. On KITTI (sparse LiDAR at 375×1242 vs
+a 128×416 prediction) they do differ; the paper's tables use the first. Without median
+scaling the errors are meaningless: the network's unit is arbitrary.
+
+Median scaling *per image* has a side effect: it hides exactly what SC-Depth is about.
+A network whose scale drifts from frame to frame scores the same AbsRel as a consistent
+one, because every frame gets its own correction. The explorer makes this concrete: scale
+one frame's prediction by $s$ and compare per-frame median scaling with **one** scale for
+the whole video (the median of the per-frame ratios).
+""")
+
+code("""
+ratios_full = rows["paper protocol"].scale                 # (N,) per-frame median(gt)/median(pred)
+global_scale = float(np.median(ratios_full))
+
+
+def scale_one_frame(frame=FRAMES // 2, s=1.0):
+    pred = preds["full"].clone()
+    pred[frame] *= s
+    per_frame = depth_errors(gt, pred, "kitti", "paper")
+    one_scale = depth_errors(gt, pred * global_scale, "kitti", "paper", median_scaling=False)
+    p = pred[frame, 0].numpy() * global_scale
+    g = seq.depths[frame]
+    display(image_grid([(f"frame {frame}", seq.images[frame], "rgb"),
+                        ("GT", g, "depth", {"vmin": float(g.min()), "vmax": float(g.max())}),
+                        (f"pred × one video scale (frame × {s:g})", p, "depth", {"vmin": float(g.min()), "vmax": float(g.max())}),
+                        ("|pred − GT| / GT", np.abs(p - g) / g, "error", {"vmax": 0.5})],
+                       ncols=4, panel_size=(3.6, 1.4),
+                       title=f"video AbsRel: per-frame median scaling {per_frame.abs_rel:.4f}   |   "
+                             f"one scale for the video {one_scale.abs_rel:.4f}"))
+
+
+frame_widget = widgets.interactive(
+    scale_one_frame, frame=widgets.IntSlider(value=FRAMES // 2, min=0, max=FRAMES - 1, description="frame"),
+    s=widgets.FloatSlider(value=1.0, min=0.5, max=2.0, step=0.05, description="scale ×"))
+display(frame_widget)
+frame_widget.children[1].value = 1.5     # set once in code: per-frame scaling does not notice
+""")
+
+md("""
+## 2 · Scale consistency over a video
+
+The release's only scale-consistency figure is the spread of the per-frame ratios,
+$\\operatorname{std}(r_i / \\operatorname{median}(r))$: 0 for a perfectly consistent
+network. The paper's argument for $L_G$ is that it makes this spread small, so that the
+depth of a whole video lives in one scale — which is what lets SC-Depth drive a SLAM system.
+""")
+
+code("""
+dataset = METRIC_DATASET["corridor"]
+sc = {v: scale_consistency(gt, p, dataset, "paper") for v, p in preds.items()}
+fig, ax = plt.subplots(figsize=(8, 3))
+for v, c in sc.items():
+    ax.plot(c.ratios / c.median, "o-", ms=3, label=f"{v}: std(r / median) = {c.std_normalised:.4f}")
+ax.axhline(1, color="gray", lw=0.8)
+ax.set(xlabel="frame", ylabel="ratio / median", title="per-frame median-scaling ratios, corridor held-out video")
+ax.legend(fontsize=8)
+plt.show()
+""")
+
+md("""
+## 3 · Depth consistency: the paper's Table 5
+
+Table 5 measures consistency geometrically: back-project the predicted depth of two
+adjacent frames, map frame $j$ into frame $i$ with the relative pose, and ask Open3D's
+`evaluate_registration` how many points find a partner closer than a threshold
+(*fitness*), how close the partners are (*RMSE*) and how many there are (*#Corr*). A scale
+error of a few per cent on one frame pushes every point past a centimetre-level threshold.
+`registration_metrics` reimplements Open3D's semantics; `video_consistency` runs it over
+every adjacent pair with PoseNet's pose and a threshold of 2 % of the pair's median depth
+(our networks' unit is arbitrary, so a metric threshold would mean nothing).
+
+First, the effect in isolation with ground truth: scale one frame's GT depth by $1+\\epsilon$.
+Even exact depth does not reach fitness 1 — points that leave the view, the moving car, and
+far surfaces sampled (stride 2) more sparsely than the threshold find no partner — what
+matters is how fast fitness falls with $\\epsilon$.
+""")
+
+code("""
+K = torch.from_numpy(seq.K)
+T_i_j = torch.linalg.inv(torch.from_numpy(seq.T_w_c[4])) @ torch.from_numpy(seq.T_w_c[5])    # X_4 = T_4_5 X_5
+med = float(np.median(seq.depths[4:6]))
+for eps in (0.0, 0.01, 0.02, 0.05):
+    r = depth_consistency(seq.depths[4], seq.depths[5] * (1 + eps), K, T_i_j, 0.02 * med, stride=2)
+    print(f"GT depth of frame 5 x {1 + eps:.2f}: fitness {r.fitness:.3f}, RMSE {r.inlier_rmse:.3f} m, #corr {r.num_correspondences}")
+""")
+
+code("""
+table5 = {}
+for v, (depth_net, pose_net, _) in nets.items():
+    table5[v] = video_consistency(preds[v], pose_net, imgs, K)
+paper_t5 = {"MonoDepth2": (0.384, 9.84e-3, "80.776K"), "Ours (w/o L_G)": (0.663, 8.90e-3, "129.825K"),
+            "Ours": (0.689, 8.71e-3, "134.956K")}
+print("paper, KITTI seq. 09:")
+for k, (f, r, n) in paper_t5.items():
+    print(f"  {k:<16} fitness {f:.3f}   RMSE {r:.2e}   #Corr {n}")
+print(f"this library, corridor held-out, {FRAMES} frames (RMSE relative to median depth):")
+for v, c in table5.items():
+    print(f"  {v:<16} fitness {c['fitness']:.3f}   RMSE {c['inlier_rmse_rel']:.2e}   #Corr {c['num_correspondences']:.0f}")
+""")
+
+md("""
+The whole held-out video in the rerun viewer (`rerun_log.log_sequence`): the camera along
+the GT trajectory, GT and **predicted** depth (scaled by one ratio for the whole video, so
+scale drift would show), and each frame's back-projected GT points; the shipped run's
+training curves are on the `step` timeline (`log_training`).
+""")
+
+code("""
+import tempfile
+
+import scdepth_mini.checkpoint as ckpt
+from scdepth_mini.viz import rerun_log
+
+rrd_path = Path(tempfile.mkdtemp()) / "ch09_corridor_full.rrd"
+rec = rerun_log.new_recording("scdepth-ch09", path=rrd_path,
+                              blueprint=rerun_log.default_blueprint(pred=True, curves=True))
+logged = rerun_log.log_sequence(rec, seq, pred_depths=preds["full"] * global_scale, every=1 if FAST else 2,
+                                points_stride=4, masks=False)
+state = ckpt.read(shipped_checkpoint("corridor", "full"))
+rerun_log.log_training(rec, state["history"], state["validation"])
+rec.flush()
+print(f"logged {len(logged)} frames to {rrd_path} ({rrd_path.stat().st_size / 1e6:.1f} MB)")
+rerun_log.notebook_viewer(rrd_path, width=960, height=540)
+""")
+
+md("""
+## 4 · Table 2 in miniature: the ablation
+
+The paper's Table 2 (KITTI, ResNet18, 416×128, 10 h per run on a GPU):
+
+| model | AbsRel | δ1 |
+|---|---|---|
+| baseline (photometric + smoothness) | 0.200 | 0.786 |
+| + $L_G$ | 0.155 | 0.786 |
+| + $L_G$ + $M_s$ | 0.137 | 0.822 |
+| + $L_G$ + $M_a$ | 0.153 | 0.797 |
+| + $L_G$ + $M_s$ + $M_a$ (full) | **0.132** | **0.835** |
+| full with NCC instead of SSIM | 0.145 | 0.804 |
+| full + multi-scale | 0.134 | 0.829 |
+
+Our budget is minutes on 2 CPU cores. What exists:
+
+* `benchmarks/results.json` holds the measured benchmark figures; its `ablation` entry
+  (written by `benchmarks/long_ablation.py`, ~70 min) is used when present;
+* the **shipped checkpoints** are a two-row ablation on both scenes — `full` vs `no_lg`
+  (trained with `--no-geometry --no-self-mask`, i.e. baseline + $M_a$), 800 steps, seed 0 —
+  with their metrics recorded next to them;
+* without fast mode, the cell below also trains the five Table 2 rows for a short budget.
+""")
+
+code("""
+results = json.loads((REPO / "benchmarks" / "results.json").read_text()).get("benchmarks", {})
+ablation = results.get("ablation", {}).get("figures")
+shipped = {f"{scene} {v}": json.loads((Path(ASSETS) / f"{scene}_{v}.json").read_text())["metrics"]
+           for scene in ("corridor", "room") for v in ("full", "no_lg")}
+rows = dict(shipped)
+if ablation:
+    for key, value in ablation.items():
+        if " " in key and not key.startswith("_"):
+            variant, metric = key.rsplit(" ", 1)
+            rows.setdefault(f"ablation {variant}", {})[metric] = value
+else:
+    print("benchmarks/results.json has no 'ablation' entry yet (run `make bench-long`); "
+          "showing the shipped checkpoints' records.")
+print(f"{'run':<26}{'AbsRel':>8}{'δ1':>8}{'scale std':>11}{'fitness':>9}")
+for k, m in rows.items():
+    print(f"{k:<26}{m['abs_rel']:>8.4f}{m['a1']:>8.4f}{m['scale_std']:>11.4f}{m['fitness']:>9.3f}")
+""")
+
+code("""
+VARIANTS = {                     # Table 2's rows as LossConfig switches (baseline = photometric + smoothness)
+    "baseline": dict(w_geometry=0.0, use_self_mask=False, use_auto_mask=False),
+    "+L_G": dict(use_self_mask=False, use_auto_mask=False),
+    "+L_G+M_s": dict(use_auto_mask=False),
+    "+L_G+M_a": dict(use_self_mask=False),
+    "full": dict(),
+}
+if not FAST:
+    STEPS = 300                  # ~3-4 min per variant on 2 cores; the shipped runs used 800
+    for name, switches in tqdm(VARIANTS.items(), desc="ablation"):
+        base = TrainConfig.preset("cpu-small", height=64, width=224, steps=STEPS, lr=5e-4, seed=0, val_every=0)
+        run_cfg = replace(base, loss=base.loss.with_(**switches))
+        res = train(run_cfg, progress=False)
+        ev = evaluate_networks(res.depth_net, res.pose_net, run_cfg, frames=40, seed=1000)
+        rows[f"now {name} ({STEPS} st.)"] = {"abs_rel": ev.errors["abs_rel"], "a1": ev.errors["a1"],
+                                            "scale_std": ev.scale_std, "fitness": ev.consistency["fitness"]}
+        print(f"{name:<10} AbsRel {ev.errors['abs_rel']:.4f}  δ1 {ev.errors['a1']:.4f}  "
+              f"scale std {ev.scale_std:.4f}  fitness {ev.consistency['fitness']:.3f}  ({res.seconds / 60:.1f} min)")
+else:
+    print("fast mode: no ablation runs (set SCDEPTH_FAST=0 to train the five variants, ~20 minutes)")
+""")
+
+code("""
+metrics = [("abs_rel", "AbsRel ↓"), ("a1", "δ1 ↑"), ("scale_std", "std(ratio/median) ↓"), ("fitness", "Table 5 fitness ↑")]
+fig, axes = plt.subplots(1, 4, figsize=(14, 0.45 * len(rows) + 1.2), sharey=True, layout="constrained")
+names = list(rows)
+colours = ["C0" if ("full" in n or "+L_G+M_s" in n) else "C1" for n in names]
+for ax, (key, title) in zip(axes, metrics):
+    vals = [rows[n][key] for n in names]
+    ax.barh(names, vals, color=colours)
+    lo, hi = min(vals), max(vals)
+    ax.set_xlim(lo - 0.25 * (hi - lo + 1e-9), hi + 0.15 * (hi - lo + 1e-9))
+    ax.set_title(title, fontsize=9)
+axes[0].invert_yaxis()
+fig.suptitle("ablation in miniature (blue: with L_G and M_s; note the zoomed x axes)")
+plt.show()
+""")
+
+md("""
+## 5 · What reproduces here, and what does not
+
+The cell below states the comparisons from the numbers above rather than from hope. At
+the time of writing, the shipped records say:
+
+* **$L_G$ (+ $M_s$) improves depth a little:** corridor AbsRel 0.167 vs 0.178, δ1 0.813 vs
+  0.765; room 0.136 vs 0.138 (a tie). The paper's gap (0.132 vs ≈0.153–0.200) is larger.
+  One seed per variant, so differences of this size are within run-to-run noise.
+* **Depth consistency (Table 5) improves with $L_G$**: fitness 0.531 vs 0.486 (corridor),
+  0.973 vs 0.956 (room) — the same direction as the paper's 0.689 vs 0.663.
+* **The per-frame scale ratios do *not* vary less with $L_G$ here:** corridor
+  std 0.054 (full) vs 0.048 (no $L_G$), room 0.072 vs 0.072. On these short, smooth
+  synthetic videos, both networks are already nearly scale-consistent frame to frame;
+  this claim does not reproduce at this scale.
+* **Absolute accuracy is far from the paper's:** a tiny encoder trained from scratch for
+  minutes reaches AbsRel ≈ 0.15–0.17 on the corridor, not the library's target of 0.08
+  nor the paper's 0.132 with ImageNet-pretrained ResNet18 and 10 GPU-hours.
+""")
+
+code("""
+def compare(scene):
+    f, n = shipped[f"{scene} full"], shipped[f"{scene} no_lg"]
+    say = lambda better, what: f"  {what}: {'full better' if better else 'NOT better with L_G'}"
+    print(f"{scene}:")
+    print(say(f["abs_rel"] < n["abs_rel"], f"AbsRel {f['abs_rel']:.4f} vs {n['abs_rel']:.4f}"))
+    print(say(f["a1"] > n["a1"], f"δ1 {f['a1']:.4f} vs {n['a1']:.4f}"))
+    print(say(f["scale_std"] < n["scale_std"], f"scale std {f['scale_std']:.4f} vs {n['scale_std']:.4f}"))
+    print(say(f["fitness"] > n["fitness"], f"Table 5 fitness {f['fitness']:.3f} vs {n['fitness']:.3f}"))
+
+
+for scene in ("corridor", "room"):
+    compare(scene)
+print(f"(and on the {FRAMES} frames evaluated above: fitness full {table5['full']['fitness']:.3f} "
+      f"vs no_lg {table5['no_lg']['fitness']:.3f}; scale std {sc['full'].std_normalised:.4f} vs {sc['no_lg'].std_normalised:.4f})")
+""")
+
+md("""
+> **Paper vs released code — evaluation**
+>
+> * **Two depth-metric scripts:** the release's `eval_depth.py` (published tables;
+>   `protocol="paper"`: min depth 1e-3, inverse-depth bilinear resize, no NYU crop, scale
+>   *then* clamp) and `compute_errors` used during training (`protocol="train"`: min depth
+>   0.1, nearest resize, NYU crop, clamp *then* scale with the lower median). They give
+>   different numbers for the same prediction (section 1).
+> * **Scale consistency:** the paper argues with Table 5 and trajectories; the code's only
+>   number is the std of the per-frame ratios divided by their median.
+> * **Table 5's fitness:** the caption divides inliers by the *target* cloud's size;
+>   Open3D's `evaluate_registration`, which produced the numbers, divides by the
+>   **source** cloud's size. The library follows Open3D. The paper's threshold is metric;
+>   ours is 2 % of the median predicted depth, since our networks' unit is arbitrary.
+""")
+
+md("""
+## Summary
+
+* Monocular depth is evaluated after per-image median scaling; the paper protocol's
+  crop, caps, resize and clamp order are part of the number.
+* Per-image scaling hides scale drift; the per-frame ratios and the Table 5 registration
+  fitness expose it.
+* In miniature, $L_G$ helps depth consistency (fitness) and depth a little; the smaller
+  scale spread the paper attributes to it does not show up on our short videos.
+
+**Exercises:** `exercises/ch09_evaluation.ipynb` (`exercises/ch09_*.ipynb`) — median-scaled
+depth errors and the per-frame scale ratios of a video.
+Next, chapter 10 chains PoseNet's poses into visual odometry.
+""")
+
+code("""
+print(f"chapter run time: {time.perf_counter() - T_START:.1f} s")
+""")
+
+
+TARGET = NAME
+
+
+def render() -> str:
+    """The notebook's exact text (book/_build/nbgen.py: ids "chNN-<index>", no outputs, nbformat 4.5)."""
+    return nbgen.render(f"ch{CHAPTER}", CELLS)
+
+
+if __name__ == "__main__":
+    sys.exit(nbgen.main(TARGET, render))
