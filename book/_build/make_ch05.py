@@ -233,7 +233,7 @@ Reading the table:
   motion is not a rigid warp, so for many of its pixels the unwarped source fits better.
   (The paper's own point: $M_a$ also removes objects that move *with* the camera.)
 * **Camera stopped, clean profile:** the static world is identical in both frames, so its
-  identity error is exactly 0 and the strict "<" drops it all. What survives (about 1 %) is
+  identity error is exactly 0 and the strict "<" drops it all. What survives (1 % or less) is
   **on the car**: there the frames differ, and a rounding-level sub-pixel shift of the
   near-identity warp decides the "<" pixel by pixel. Because each pair's terms are means
   over *its own* kept pixels, this handful of car pixels produces a photo value larger than
@@ -331,8 +331,8 @@ md("""
 > * **The masked-mean guard:** the release returns 0 unless the mask covers more than
 >   10000 channel-pixels; with small images (or a static pair under the official profile,
 >   above) whole terms vanish. The clean profile has no guard.
-> * The auto-mask is not in the conference version of SC-Depth; the IJCV paper adds it
->   (from Monodepth2), and the release has a flag for it.
+> * The auto-mask is not in the conference version of SC-Depth; the IJCV paper adds it,
+>   taken from Monodepth2.
 """)
 
 md("""

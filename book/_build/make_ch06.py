@@ -216,7 +216,7 @@ md("""
 ## 4 · PoseNet and its ×0.01
 
 PoseNet concatenates target and source into 6 channels, encodes them, squeezes the last
-feature to 256 channels (128 for tiny), applies two 3×3 convolutions and a 1×1 to 6
+feature to 256 channels (64 for tiny), applies two 3×3 convolutions and a 1×1 to 6
 channels, averages over space and multiplies by **0.01**: `[tx, ty, tz, rx, ry, rz]` of
 $T_{src,tgt}$ (metres in the network's own scale, Euler radians). The constant is not in
 the paper. It makes a freshly initialised network predict *almost no motion*, so the first

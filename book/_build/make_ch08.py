@@ -308,7 +308,9 @@ md("""
 > * **Normalised images** (`(x−0.45)/0.225`) enter every loss term, also the L1 and SSIM.
 > * **Masked-mean guard:** a pair's mean is 0 unless its mask covers >10000 channel-pixels
 >   (official profile); our 64×224 images have 43008 channel-pixels, so a pair whose
->   mask keeps less than about a quarter of the image drops out there.
+>   mask keeps less than about a quarter of the image loses its photo term there — and the
+>   one-channel $L_G$ (14336 pixels) needs 70 % of the image kept. The shipped checkpoints
+>   use the clean profile, which has no guard.
 > * **Inverse pose** = a second PoseNet pass with the images swapped, not a matrix inverse.
 > * **Optimiser:** the paper trains Adam at lr 1e-4 from ImageNet-pretrained ResNets for
 >   many epochs; the shipped checkpoints train tiny encoders **from scratch** at lr 5e-4

@@ -170,7 +170,9 @@ plt.show()
 md("""
 ## 3 · Depth consistency: the paper's Table 5
 
-Table 5 measures consistency geometrically: back-project the predicted depth of two
+(The course and the library call this depth-consistency table "Table 5"; counted in the
+order of the captions in the paper's LaTeX source it comes sixth, after the odometry
+table.) It measures consistency geometrically: back-project the predicted depth of two
 adjacent frames, map frame $j$ into frame $i$ with the relative pose, and ask Open3D's
 `evaluate_registration` how many points find a partner closer than a threshold
 (*fitness*), how close the partners are (*RMSE*) and how many there are (*#Corr*). A scale
