@@ -130,7 +130,7 @@ layout), then repeats: a batch of augmented snippets, the forward pass above, Eq
 Adam step. A tqdm bar shows the loss terms; validation (AbsRel, δ1 on the held-out video)
 runs every `val_every` steps.
 
-* **fast mode** (`SCDEPTH_FAST=1`, what CI runs): three steps of the `cpu-tiny` preset
+* **fast mode** (`SCDEPTH_FAST=1`, what CI runs): two steps of the `cpu-tiny` preset
   with batch 1, just to see the loop run, and then the **shipped** checkpoint `corridor_full`
   (800 steps of `cpu-small` at 64×224, about 5 minutes on 2 cores) is used for the rest.
 * **otherwise**: a real `cpu-tiny`-sized run of 1200 steps at 64×224 with the shipped
@@ -139,7 +139,7 @@ runs every `val_every` steps.
 
 code("""
 if FAST:
-    cfg = TrainConfig.preset("cpu-tiny", steps=3, batch_size=1, train_frames=6, val_frames=3)
+    cfg = TrainConfig.preset("cpu-tiny", steps=2, batch_size=1, train_frames=6, val_frames=3)
 else:
     cfg = TrainConfig.preset("cpu-tiny", steps=1200, lr=5e-4, batch_size=4, val_every=200)
 print(cfg.scene, f"{cfg.height}x{cfg.width}", "steps", cfg.steps, "batch", cfg.batch_size, "lr", cfg.lr,
