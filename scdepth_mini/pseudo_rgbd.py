@@ -41,9 +41,10 @@ class NetworkVideo:
 
 
 @torch.no_grad()
-def network_video(depth_net, pose_net, images: np.ndarray, net_size: "tuple[int, int]") -> NetworkVideo:
-    """Run DepthNet on every frame and PoseNet on consecutive pairs of (N,H,W,3) uint8 images;
-    the networks see the frames resized to ``net_size`` (H, W)."""
+def network_video(depth_net, pose_net, images: np.ndarray, net_size: "tuple[int, int]",
+                  batch_size: int = 16) -> NetworkVideo:
+    """Run DepthNet on every frame and PoseNet on consecutive pairs of (N,H,W,3) uint8 images
+    (``batch_size`` pairs per call); the networks see the frames resized to ``net_size`` (H, W)."""
     x = images_to_tensor(images)
     h, w = x.shape[-2:]
     small = F.interpolate(x, size=net_size, mode="bilinear", align_corners=False)
@@ -51,7 +52,9 @@ def network_video(depth_net, pose_net, images: np.ndarray, net_size: "tuple[int,
     depth = F.interpolate(depth, size=(h, w), mode="bilinear", align_corners=False)[:, 0].double().numpy()
     pose_net.eval()
     norm = normalize(small)
-    vecs = [pose_net(norm[i:i + 1], norm[i - 1:i]) for i in range(1, len(norm))]
+    n = len(norm)
+    vecs = [pose_net(norm[i:min(i + batch_size, n)], norm[i - 1:min(i + batch_size, n) - 1])  # tgt i, src i − 1
+            for i in range(1, n, batch_size)]
     rel = np.tile(np.eye(4), (len(images), 1, 1))
     if vecs:
         rel[1:] = pose_vec_to_mat(torch.cat(vecs).double()).numpy()  # float64: chains stay rigid

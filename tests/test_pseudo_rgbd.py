@@ -26,12 +26,15 @@ def test_chain_composes_relative_poses():
 
 def test_network_video_shapes_and_posenet_direction():
     depth_net, pose_net, cfg = load_checkpoint(shipped_checkpoint("corridor"))
-    seq = render_sequence("corridor", 3, 64, 208, seed=5)
+    seq = render_sequence("corridor", 4, 64, 208, seed=5)
     net = network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width))
-    assert net.depths.shape == (3, 64, 208) and (net.depths > 0).all()
+    assert net.depths.shape == (4, 64, 208) and (net.depths > 0).all()
     assert np.allclose(net.rel_poses[0], np.eye(4)) and np.allclose(net.T_w_c[2], net.rel_poses[1] @ net.rel_poses[2])
     # the camera drives forward (+z in its own frame): T_{i-1}_i moves the camera ahead
     assert (net.rel_poses[1:, 2, 3] > 0).all()
+    # batching the pairs changes nothing (eval mode): one pair per call vs all three at once
+    again = network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width), batch_size=1)
+    assert np.allclose(again.rel_poses, net.rel_poses, atol=1e-6)
 
 
 def test_trajectory_metrics_ignore_untracked_frames():
