@@ -61,6 +61,27 @@ test: $(STAMP)
 lab: $(STAMP)
 	RERUN_NOTEBOOK_ASSET=serve-local $(VENV)/bin/jupyter lab book/
 
+# --- the course in a real browser, and as HTML (docs/VIZ.md) -------------------------------
+# test-browser: Debian's chromium (apt-get, when missing and root) + Playwright from PyPI
+# (requirements-browser.txt; never `playwright install`), JupyterLab on 127.0.0.1 with a token,
+# chapters 00/02/11 run in the browser; screenshots in outputs/browser/. Bounded by `timeout`.
+# book-html: every book/*.ipynb executed (fast; FULL=1 for the real experiments) into
+# outputs/book/*.html with the figures embedded, and outputs/book/index.html.
+.PHONY: test-browser book-html
+BROWSER_STAMP := $(VENV)/.browser-installed
+$(BROWSER_STAMP): requirements-browser.txt $(STAMP)
+	$(PY) -m pip install -r requirements-browser.txt
+	touch $@
+
+test-browser: $(BROWSER_STAMP)
+	bash tests/browser/install_chromium.sh
+	SCDEPTH_BROWSER_TEST=1 SCDEPTH_FAST=1 OMP_NUM_THREADS=$(THREADS) timeout -k 30 1500 \
+		$(PY) -m pytest -q -s -p no:cacheprovider tests/browser
+
+FULL ?= 0
+book-html: $(STAMP)
+	OMP_NUM_THREADS=$(THREADS) $(PY) tools/book_html.py --out outputs/book $(if $(filter 1,$(FULL)),--full,)
+
 # --- the course (docs/INSTRUCTORS.md) ----------------------------------------------------
 # release: exercises/ from solutions/ (byte-stable); student: the bundle a student receives.
 # grade:   make grade SUBMISSIONS=folder/  -> grades.csv, grades.json, feedback/
