@@ -68,7 +68,7 @@ def run_notebook(path: Path, fast: bool = True, cell_timeout: int = CELL_TIMEOUT
     written back to the notebook. Raises :class:`NotebookFailure` on an error or a timeout.
     """
     from nbclient import NotebookClient
-    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+    from nbclient.exceptions import CellTimeoutError, DeadKernelError
 
     nb = nbformat.read(path, as_version=4)
     env = dict(os.environ, SCDEPTH_FAST="1" if fast else "0",
@@ -82,7 +82,7 @@ def run_notebook(path: Path, fast: bool = True, cell_timeout: int = CELL_TIMEOUT
     start = time.perf_counter()
     try:
         client.execute(env=env)
-    except (CellExecutionError, CellTimeoutError, DeadKernelError) as err:
+    except Exception as err:  # noqa: BLE001 — a dead kernel surfaces as nbclient's AssertionError in cleanup
         found = _failing_cell(nb)
         where = "a cell"
         source = ""
@@ -92,6 +92,8 @@ def run_notebook(path: Path, fast: bool = True, cell_timeout: int = CELL_TIMEOUT
             source = cell.source
         elif isinstance(err, CellTimeoutError):
             where = f"a cell (timed out after {cell_timeout} s)"
+        elif isinstance(err, (DeadKernelError, AssertionError)):
+            where = "the kernel (it died: out of memory?)"
         message = ANSI.sub("", str(err))
         raise NotebookFailure(f"{path.relative_to(ROOT)}: {where} failed\n"
                               f"--- source ---\n{source}\n--- error ---\n{message}") from None

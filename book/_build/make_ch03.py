@@ -39,7 +39,7 @@ CELLS = [
     FAST = os.environ.get("SCDEPTH_FAST", "0") not in ("", "0")
     torch.set_num_threads(2)
     H, W = (128, 416) if FAST else (256, 832)
-    NUM_SCALES = 9 if FAST else 25
+    NUM_SCALES = 7 if FAST else 15
     seq = render_sequence("corridor", 3, H, W, seed=0)
     st = sequence_tensors(seq)
     tgt, src = 1, 0
