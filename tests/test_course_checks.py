@@ -90,6 +90,15 @@ def test_compare_rules():
     assert flatten((torch.ones(2), 3.0)).keys() == {"[0]", "[1]"}
 
 
+def same_input(x, y) -> bool:
+    """Equal case inputs: tensors by value, lists and tuples (of tensors) element-wise."""
+    if torch.is_tensor(x):
+        return torch.is_tensor(y) and torch.equal(x, y)
+    if isinstance(x, (list, tuple)):
+        return type(x) is type(y) and len(x) == len(y) and all(map(same_input, x, y))
+    return x == y
+
+
 def test_registry_cases_are_deterministic_and_references_run():
     questions = load_questions()
     assert {"unproject", "project", "euler_to_mat", "pose_vec_to_mat", "uv_to_grid", "inverse_warp",
@@ -98,7 +107,7 @@ def test_registry_cases_are_deterministic_and_references_run():
         a, b = q.secret_cases(5), q.secret_cases(5)
         assert len(a) > len(q.public_cases()) - 1
         for x, y in zip(a, b):
-            assert all(torch.equal(x[k], y[k]) if torch.is_tensor(x[k]) else x[k] == y[k] for k in x)
+            assert x.keys() == y.keys() and all(same_input(x[k], y[k]) for k in x)
         assert q.secret_cases(6)[0] is not None and q.hint and q.points > 0
         for case in a:
             assert all(math.isfinite(float(v.max())) for v in flatten(q.reference(**case)).values())

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from scdepth_mini.cli import main
+from scdepth_mini.course import load_questions
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -39,6 +40,8 @@ def expected_rows():
 def test_rows_match_expected(graded, want):
     rows, _, _ = graded
     got = rows[want["student"]]
+    if want["total"] == "max":  # solutions/ answers every chapter: the course's maximum, whatever it is
+        want = {**want, "total": f"{sum(q.points for q in load_questions().values()):g}"}
     assert {k: got[k] for k in want} == want  # only expected's columns: later chapters add more
 
 

@@ -28,6 +28,14 @@ def check_texts(nb):
     return [out.get("text", "") for cell, out in outputs(nb, "stream") if cell.source.startswith("check(")]
 
 
+def fallback_cells(nb):
+    """(number of answer_or_reference calls, the cell's whole stdout) for each cell that makes them;
+    the kernel may split one cell's prints into several stream outputs, so they are joined."""
+    return [(cell.source.count("answer_or_reference("),
+             "".join(o.get("text", "") for o in cell.get("outputs", []) if o.get("name") == "stdout"))
+            for cell in nb.cells if cell.cell_type == "code" and "answer_or_reference(" in cell.source]
+
+
 @pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "solutions").glob("*.ipynb")))
 def test_solution_notebook_runs_and_passes(name, tmp_path):
     nb = execute(ROOT / "solutions" / name, tmp_path)
@@ -35,8 +43,7 @@ def test_solution_notebook_runs_and_passes(name, tmp_path):
     assert not errors, errors
     texts = check_texts(nb)
     assert texts and all("cases passed ✓" in t for t in texts), texts
-    assert all("using your function" in o.get("text", "") for c, o in outputs(nb, "stream")
-               if "answer_or_reference" in c.source)
+    assert all(text.count("using your function") == calls for calls, text in fallback_cells(nb))
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "exercises").glob("*.ipynb")))
@@ -46,5 +53,5 @@ def test_exercise_notebook_stops_only_at_not_implemented(name, tmp_path):
     assert set(errors) <= {"NotImplementedError"}, errors
     texts = check_texts(nb)
     assert texts and all("not attempted" in t for t in texts), texts
-    fallback = [o.get("text", "") for c, o in outputs(nb, "stream") if "answer_or_reference" in c.source]
-    assert fallback and "using the library's reference" in fallback[0]
+    fallback = fallback_cells(nb)
+    assert fallback and all(text.count("using the library's reference") == calls for calls, text in fallback)
