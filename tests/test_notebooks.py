@@ -81,7 +81,13 @@ def run_notebook(path: Path, fast: bool = True, cell_timeout: int = CELL_TIMEOUT
                             shutdown_kernel="immediate", resources={"metadata": {"path": str(path.parent)}})
     start = time.perf_counter()
     try:
-        client.execute(env=env)
+        # NotebookClient.execute() first waits for a kernel_info reply with the CELL timeout
+        # and, on a busy machine, now and then sits out the whole timeout there; the cells
+        # alone are what we run (the reply only fills metadata.language_info)
+        client.reset_execution_trackers()
+        with client.setup_kernel(env=env):
+            for index, cell in enumerate(nb.cells):
+                client.execute_cell(cell, index, execution_count=client.code_cells_executed + 1)
     except Exception as err:  # noqa: BLE001 — a dead kernel surfaces as nbclient's AssertionError in cleanup
         found = _failing_cell(nb)
         where = "a cell"
