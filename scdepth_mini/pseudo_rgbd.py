@@ -109,7 +109,7 @@ def run_scene(scene: str = "corridor", depth: str = "gt", init: str = "motion", 
     if init not in INITS:
         raise ValueError(f"init: expected one of {INITS}, got {init!r}")
     h, w = size or DEFAULT_SIZES[scene]
-    seq = seq if seq is not None else render_sequence(scene, frames, h, w, seed=seed)
+    seq = seq if seq is not None else render_sequence(scene, frames, h, w, seed=seed, progress=progress)
     gt = np.linalg.inv(seq.T_w_c[0]) @ seq.T_w_c  # frame 0 = world, as the tracker's
     net = _networks_for(scene, seq, checkpoint) if depth == "model" or init == "posenet" else None
     notes = []
