@@ -7,6 +7,12 @@ anchors the gauge); points are free. Levenberg–Marquardt with analytic Jacobia
 eliminates the points first (their 3×3 blocks are independent: the Schur complement), so
 the dense system left is only 6·(K−1) wide.
 
+Status: off by default (``TrackerConfig.local_ba``). On exact data it recovers perturbed
+poses and points (tests/test_slam.py), but on the rendered scenes with GT depth it currently
+makes the trajectory WORSE (room, 100 frames, static: ATE 0.68 % → 6.5 % of the path) while
+lowering the reprojection cost — some observations that pass the χ² gate (keypoints on depth
+edges, wrong matches) pull the window apart. Finding which is open work.
+
 Shapes: poses T_c_w (K,4,4); points (P,3) world; observations (E,) of (keyframe, point).
 """
 from __future__ import annotations
