@@ -22,7 +22,9 @@ import html
 import json
 import os
 import re
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,9 +63,22 @@ def execute(nb, path: Path, fast: bool, cell_timeout: int, kernel: str | None) -
     env.pop("MPLBACKEND", None)  # the kernel's inline backend must draw the figures
     client = NotebookClient(nb, kernel_name=name, timeout=cell_timeout, allow_errors=False,
                             shutdown_kernel="immediate", resources={"metadata": {"path": str(path.parent)}})
-    try:
-        client.execute(env=env)
-    except Exception as err:  # noqa: BLE001 - a cell error, a timeout or a dead kernel
+    # In a worker thread, so that nbclient does not take SIGTERM/SIGINT over (in the main thread it
+    # would only stop the kernel and carry on); the main thread exits on them, the kernel follows.
+    failure: list[BaseException] = []
+
+    def work():
+        try:
+            client.execute(env=env)
+        except BaseException as err:  # noqa: BLE001 - a cell error, a timeout or a dead kernel
+            failure.append(err)
+
+    worker = threading.Thread(target=work, name=f"execute {path.name}", daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(0.5)
+    if failure:
+        err = failure[0]
         return re.sub(r"\x1b\[[0-9;]*[A-Za-z]", "", str(err)).strip() or type(err).__name__
     return None
 
@@ -76,8 +91,8 @@ def to_html(nb, title: str) -> str:
     return body
 
 
-def convert(path: Path, out_dir: Path, fast: bool = True, cell_timeout: int = 600,
-            kernel: str | None = None) -> Page:
+def convert(path: Path, out_dir: Path, fast: bool = True, cell_timeout: int = 300,
+            kernel: str | None = None, retry_timeouts: bool = True) -> Page:
     """Execute one notebook and write ``out_dir/<stem>.html``."""
     import nbformat
 
@@ -85,6 +100,11 @@ def convert(path: Path, out_dir: Path, fast: bool = True, cell_timeout: int = 60
     title = notebook_title(nb, path.stem)
     start = time.perf_counter()
     error = execute(nb, path, fast, cell_timeout, kernel)
+    if error is not None and retry_timeouts and re.search(r"timed out|timeout", error, re.I):
+        # a cell that timed out (a hung kernel/client exchange, seen under heavy load): once more
+        print(f"   {path.name}: {error.splitlines()[0][:120]} -- running it once more", flush=True)
+        nb = nbformat.read(path, as_version=4)
+        error = execute(nb, path, fast, cell_timeout, kernel)
     seconds = time.perf_counter() - start
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{path.stem}.html"
@@ -129,9 +149,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "outputs" / "book")
     ap.add_argument("--full", action="store_true", help="SCDEPTH_FAST=0: the real experiments (long)")
     ap.add_argument("--cell-timeout", type=int, default=None,
-                    help="seconds per cell (default 600 in fast mode, 7200 with --full)")
+                    help="seconds per cell (default 300 in fast mode, 7200 with --full); "
+                         "a notebook that times out is run once more")
     ap.add_argument("--kernel", default=None, help="kernel name (default: each notebook's kernelspec)")
     args = ap.parse_args(argv)
+    # SIGTERM (make, timeout, CI) ends the run; the kernel exits with its parent
+    signal.signal(signal.SIGTERM, lambda signum, _frame: sys.exit(128 + signum))
     paths = args.notebooks or sorted((ROOT / "book").glob("*.ipynb"))
     if not paths:
         print("error: no notebooks (book/*.ipynb) to convert", file=sys.stderr)
@@ -141,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: not found: {', '.join(missing)}", file=sys.stderr)
         return 2
     fast = not args.full
-    timeout = args.cell_timeout or (600 if fast else 7200)
+    timeout = args.cell_timeout or (300 if fast else 7200)
     pages, t0 = [], time.perf_counter()
     for path in paths:
         print(f"== {path.name} ...", flush=True)
