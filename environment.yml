@@ -19,7 +19,7 @@ dependencies:
       - rerun-notebook==0.41.0
       - jupyterlab==4.6.7
       - ipywidgets==8.1.9
-      - ipykernel==7.4.0
+      - ipykernel==6.31.0
       - nbformat==5.11.1
       - nbclient==0.11.0
       - nbconvert==7.18.0

@@ -138,7 +138,15 @@ def test_notebook_runs(path: Path):
     start = time.perf_counter()
     status = "failed"
     try:
-        run_notebook(path, fast=True)
+        try:
+            run_notebook(path, fast=True)
+        except NotebookFailure as failure:
+            if "timed out" not in str(failure):
+                raise
+            # a kernel that sits idle while the client waits (seen with ipykernel 7, rarely
+            # since): one more run in a fresh kernel tells a lost message from a slow cell
+            print(f"{notebook_id(path)}: a cell timed out; running the notebook once more")
+            run_notebook(path, fast=True)
         status = "passed"
     except NotebookFailure as failure:
         pytest.fail(str(failure), pytrace=False)
