@@ -230,3 +230,27 @@ def test_static_surfaces_hold_every_static_pixel(scene):
         assert np.median(surface_distance(prims, behind) / seq.depths[i][~seq.motion_masks[i]]) > 1e-3
     with pytest.raises(ValueError, match="scene: expected one of"):
         static_primitives("garden", 0)
+
+
+class TestObjectSpeed:
+    def test_default_is_unchanged_and_zero_parks_the_objects(self):
+        a = render_sequence("corridor", 3, 32, 104, seed=2)
+        b = render_sequence("corridor", 3, 32, 104, seed=2, object_speed=1.0)
+        assert np.array_equal(a.images, b.images) and np.array_equal(a.motion_masks, b.motion_masks)
+        still = render_sequence("room", 3, 32, 40, seed=1, static_spans=[(1, 3)], object_speed=0.0)
+        moving = render_sequence("room", 3, 32, 40, seed=1, static_spans=[(1, 3)])
+        assert np.array_equal(still.images[1], still.images[2])
+        assert not np.array_equal(moving.motion_masks[1], moving.motion_masks[2])
+
+    def test_doubling_the_speed_doubles_the_displacement(self):
+        from scdepth_mini.data.scenes import build_layout
+        _, one = build_layout("corridor", 4, 1, 1.0)
+        _, two = build_layout("corridor", 4, 1, 2.0)
+        assert two[0].rate == 2 * one[0].rate
+        step = lambda m: np.linalg.norm(m.place(1).centre - m.place(0).centre)  # noqa: E731
+        assert step(two[0]) == pytest.approx(2 * step(one[0]), rel=1e-4)  # chords of a large ring
+
+    @pytest.mark.parametrize("bad", [float("nan"), "fast", True])
+    def test_bad_object_speed(self, bad):
+        with pytest.raises(ValueError, match="object_speed must be a finite number"):
+            render_sequence("room", 2, 16, 16, object_speed=bad)

@@ -101,6 +101,17 @@ def test_mask_explorer_static_span(seq):
     assert app.result[1].moving.sum() == 0
 
 
+def test_mask_explorer_object_speed():
+    app = widgets.mask_explorer("corridor", num_frames=4)
+    app.controls["static_span"].value = 3  # the camera stands still from frame 1 on
+    seq_moving = app.result[0]
+    app.controls["object_speed"].value = 0.0  # ... and now the car is parked too
+    parked = app.result[0]
+    assert parked.params["object_speed"] == 0.0 and seq_moving.params["object_speed"] == 1.0
+    assert np.array_equal(parked.images[1], parked.images[2])  # nothing moves at all
+    assert not np.array_equal(seq_moving.images[1], seq_moving.images[2])  # the car moved
+
+
 def test_loss_weights_explorer(seq):
     app = widgets.loss_weights_explorer(seq)
     base = app.result

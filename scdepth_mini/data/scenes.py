@@ -149,7 +149,8 @@ def _room_static(rng):
     return prims
 
 
-def _movers(scene, rng, num_moving):
+def _movers(scene, rng, num_moving, object_speed=1.0):
+    """The movers of a layout; ``object_speed`` multiplies each one's rate (1 = as drawn)."""
     movers = []
     # room movers share one ellipse on the floor, evenly spaced, so they do not run into each other
     ellipse = (rng.uniform(-0.2, 0.2), rng.uniform(2.0, 2.4), rng.uniform(0.7, 1.0), rng.uniform(0.3, 0.5))
@@ -158,18 +159,20 @@ def _movers(scene, rng, num_moving):
         mat = make_material(rng, rng.uniform(0.25, 0.75, 3), (0.1, 1.5), 8, amplitude=0.3)
         if scene == "corridor":
             start = 20.0 + k * 2 * np.pi * RING_RADIUS / num_moving  # spread around the ring; the first is in view
-            movers.append(Mover(scene, "box", np.array([0.9, 0.75, 2.1]), start, rng.uniform(0.3, 0.7), mat=mat))
+            movers.append(Mover(scene, "box", np.array([0.9, 0.75, 2.1]), start, object_speed * rng.uniform(0.3, 0.7),
+                                mat=mat))
             continue
         kind = "sphere" if k % 2 == 0 else "box"
         size = np.array([rng.uniform(0.22, 0.3)]) if kind == "sphere" else np.full(3, rng.uniform(0.2, 0.3))
-        movers.append(Mover(scene, kind, size, start + 2 * np.pi * k / num_moving, rate, ellipse, mat))
+        movers.append(Mover(scene, kind, size, start + 2 * np.pi * k / num_moving, object_speed * rate, ellipse, mat))
     return movers
 
 
-def build_layout(scene: str, seed: int, num_moving: int):
-    """Static primitives (list) and movers (list of Mover) of ``scene`` for ``seed``."""
+def build_layout(scene: str, seed: int, num_moving: int, object_speed: float = 1.0):
+    """Static primitives (list) and movers (list of Mover) of ``scene`` for ``seed``; the
+    movers' rates are scaled by ``object_speed`` (0 = parked)."""
     static = (_corridor_static if scene == "corridor" else _room_static)(np.random.default_rng([seed, 0]))
-    return static, _movers(scene, np.random.default_rng([seed, 1]), num_moving)
+    return static, _movers(scene, np.random.default_rng([seed, 1]), num_moving, object_speed)
 
 
 def static_primitives(scene: str, seed: int) -> list:

@@ -124,7 +124,7 @@ def _render_frame(static, movers, frame, T_w_c, K, rays_c):
 def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: int = 0, *,
                     num_moving: int | None = None, static_spans: SequenceABC[tuple[int, int]] = (),
                     brightness_change: float = 0.0, speed: float | None = None,
-                    progress: bool = False) -> Sequence:
+                    object_speed: float = 1.0, progress: bool = False) -> Sequence:
     """Render ``num_frames`` frames of ``scene`` at ``height`` x ``width`` pixels.
 
     Args:
@@ -136,6 +136,8 @@ def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: 
         brightness_change: amplitude a of the global gain ``1 + a sin(2 pi i / P + phase)``.
         speed: camera speed in metres per frame (default 0.6 corridor, 0.03 room; in the
             room the whole path, rotation included, is sped up by speed / 0.03).
+        object_speed: factor on every moving object's own speed (1 = the layout's; 0 = the
+            objects stand still; negative reverses them).
         progress: show a tqdm progress bar.
 
     Returns:
@@ -144,13 +146,15 @@ def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: 
     """
     num_moving = DEFAULT_NUM_MOVING[scene] if (num_moving is None and scene in SCENES) else num_moving
     spans = _check_args(scene, num_frames, height, width, seed, num_moving, static_spans, brightness_change, speed)
+    if isinstance(object_speed, bool) or not isinstance(object_speed, (int, float)) or not np.isfinite(object_speed):
+        raise ValueError(f"object_speed must be a finite number (1 = the layout's speed), got {object_speed!r}")
     speed = DEFAULT_SPEED[scene] if speed is None else float(speed)
     step = speed if scene == "corridor" else speed / DEFAULT_SPEED["room"]
     taus, static_frames = _path_times(num_frames, spans, step)
     params = path_params(seed)
     T_w_c = np.stack([camera_pose(scene, tau, params) for tau in taus])
     K = intrinsics(scene, height, width)
-    static, movers = build_layout(scene, seed, num_moving)
+    static, movers = build_layout(scene, seed, num_moving, float(object_speed))
     gains = _gains(seed, num_frames, brightness_change)
     images = np.empty((num_frames, height, width, 3), np.uint8)
     depths = np.empty((num_frames, height, width), np.float32)
@@ -162,7 +166,8 @@ def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: 
     for i in frames:
         rgb, depths[i], masks[i] = _render_frame(static, movers, i, T_w_c[i], K, rays_c)
         images[i] = np.clip(rgb * float(255.0 * gains[i]) + 0.5, 0, 255).astype(np.uint8)
-    args = dict(num_moving=num_moving, static_spans=spans, brightness_change=float(brightness_change), speed=speed)
+    args = dict(num_moving=num_moving, static_spans=spans, brightness_change=float(brightness_change), speed=speed,
+                object_speed=float(object_speed))
     return Sequence(images, depths, T_w_c, K, masks, scene, int(seed), MAX_DEPTH[scene], gains, static_frames, args)
 
 

@@ -108,27 +108,27 @@ def warp_explorer(seq=None, tgt: int = 1, src: int = 0, profile: str = "clean") 
 
 
 def mask_explorer(scene: str = "corridor", num_frames: int = 5, seed: int = 0) -> Explorer:
-    """Camera speed, a static span (frames 1..k do not move), moving objects and the pair →
-    the auto-mask M_a and the self-discovered mask M_s with GT depth and pose.
-    (The renderer has no option for the objects' own speed; camera speed sets their
-    motion relative to the static world the warp assumes.)"""
+    """Camera speed, the objects' own speed (× the layout's; 0 = parked), a static span
+    (frames 1..k do not move), moving objects and the pair → the auto-mask M_a and the
+    self-discovered mask M_s with GT depth and pose."""
     from scdepth_mini.data import render_sequence
     from scdepth_mini.data.scenes import DEFAULT_SIZES, DEFAULT_SPEED
     h, w = {"corridor": (64, 224), "room": (64, 80)}.get(scene, DEFAULT_SIZES.get(scene, (64, 64)))
     v = DEFAULT_SPEED[scene]
     controls = {"speed": _slider("camera m/frame", v, v / 6, 3 * v, v / 30),
+                "object_speed": _slider("object speed ×", 1.0, 0.0, 4.0, 0.25),
                 "static_span": W.IntSlider(0, 0, num_frames - 1, description="static span", continuous_update=False),
                 "num_moving": W.IntSlider(1, 0, 3, description="moving objects", continuous_update=False),
                 "tgt": W.IntSlider(min(2, num_frames - 1), 1, num_frames - 1, description="target frame",
                                    continuous_update=False)}
-    renders: dict = {}  # (speed, static_span, num_moving) -> Sequence, for this app only
+    renders: dict = {}  # (speed, object_speed, static_span, num_moving) -> Sequence, for this app only
 
-    def compute(speed, static_span, num_moving, tgt):
-        key = (speed, static_span, num_moving)
+    def compute(speed, object_speed, static_span, num_moving, tgt):
+        key = (speed, object_speed, static_span, num_moving)
         if key not in renders:
             spans = [(1, 1 + static_span)] if static_span else []
             renders[key] = render_sequence(scene, num_frames, h, w, seed, num_moving=num_moving,
-                                           static_spans=spans, speed=speed)
+                                           static_spans=spans, speed=speed, object_speed=object_speed)
         return renders[key], mask_view(renders[key], tgt)
 
     def draw(r, values):
