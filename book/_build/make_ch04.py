@@ -173,19 +173,25 @@ CELLS = [
     registration, and how does that compare with what $L_G$ reports?
     """),
     code(r"""
+    from scdepth_mini.viz.widgets import figure_png   # a Figure as PNG bytes for an ipywidgets.Image
+
     def consistency_view(scale=1.0, threshold_cm=5.0):
         p = sm.pair_terms(img_tgt, img_src, depth_tgt, depth_src * scale, T_src_tgt, K, cfg_on)
         reg = depth_consistency(depth_tgt, depth_src * scale, K, T_tgt_src, threshold_cm / 100, stride=STRIDE)
-        title = (f"D_diff, source depth × {scale:.2f}: L_G {float(p.geometry):.4f}   "
-                 f"fitness @ {threshold_cm:.0f} cm {reg.fitness:.3f} (RMSE {100 * reg.inlier_rmse:.1f} cm)")
-        display(image_grid([(title, p.diff_depth * p.warp.valid, "error", {"vmax": 0.2})], ncols=1, panel_size=(6.5, 4.0)))
+        label.value = (f"source depth × {scale:.2f}: L_G <b>{float(p.geometry):.4f}</b> &nbsp; "
+                       f"fitness @ {threshold_cm:.0f} cm <b>{reg.fitness:.3f}</b> (inlier RMSE {100 * reg.inlier_rmse:.1f} cm)")
+        picture.value = figure_png(image_grid([("D_diff on valid pixels", p.diff_depth * p.warp.valid, "error", {"vmax": 0.2})],
+                                              ncols=1, panel_size=(5.0, 3.2), dpi=80))
 
-    scale_app = widgets.interactive(
-        consistency_view,
-        scale=widgets.FloatSlider(1.0, min=0.8, max=1.25, step=0.01, description="src depth ×", continuous_update=False),
-        threshold_cm=widgets.FloatSlider(5.0, min=1.0, max=30.0, step=1.0, description="thr (cm)", continuous_update=False))
-    display(scale_app)
-    scale_app.children[0].value = 1.05     # what a drag does
+    scale_slider = widgets.FloatSlider(1.0, min=0.8, max=1.25, step=0.01, description="src depth ×", continuous_update=False)
+    thr_slider = widgets.FloatSlider(5.0, min=1.0, max=30.0, step=1.0, description="thr (cm)", continuous_update=False)
+    label, picture = widgets.HTML(), widgets.Image(format="png")
+    for s_ in (scale_slider, thr_slider):
+        s_.observe(lambda _change: consistency_view(scale_slider.value, thr_slider.value), names="value")
+    consistency_view()
+    display(widgets.VBox([widgets.HBox([scale_slider, thr_slider]), label, picture]))
+    scale_slider.value = 1.05     # what a drag does (the callback recomputes)
+    print(label.value)
     """),
     md(r"""
     ## The self-mask keeps its gradient
