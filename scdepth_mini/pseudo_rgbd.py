@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence
 from scdepth_mini.data.tensors import images_to_tensor, normalize
 from scdepth_mini.geometry import pose_vec_to_mat
-from scdepth_mini.metrics.trajectory import ate
+from scdepth_mini.metrics.trajectory import apply_alignment, ate, umeyama_alignment
 from scdepth_mini.slam import run_mono_vo, run_slam
 from scdepth_mini.slam.tracking import TrackerConfig
 from scdepth_mini.train import load_checkpoint, predict_depths
@@ -170,14 +170,26 @@ def write_run(run: SceneRun, out_dir) -> dict:
     paths["frames.json"].write_text(json.dumps(frames))
     np.save(paths["map_points.npy"], getattr(res, "map_points", np.zeros((0, 3))))
     paths["keyframes.json"].write_text(json.dumps([int(k) for k in getattr(res, "keyframes", ())]))
-    save_figure(trajectory_top_view(gt, res.T_w_c[ok] if len(ok) else None, labels=("GT", _label(run))),
+    save_figure(trajectory_top_view(gt, _for_plot(run, gt, res.T_w_c, ok), labels=("GT", _label(run))),
                 paths["trajectory.png"])
     save_figure(tracked_keypoints(frames), paths["tracking.png"])
     return {k: v for k, v in paths.items() if v.exists()}
 
 
 def _label(run: SceneRun) -> str:
-    return "monocular VO" if run.depth == "none" else f"{run.depth} depth, {run.init} prior"
+    name = "monocular VO" if run.depth == "none" else f"{run.depth} depth, {run.init} prior"
+    return name if run.depth == "gt" else name + " (Sim(3)-aligned)"
+
+
+def _for_plot(run: SceneRun, gt: np.ndarray, est: np.ndarray, ok: np.ndarray) -> "np.ndarray | None":
+    """The tracked poses to draw: as they are with GT depth (metres, frame 0 = world); with
+    network or no depth their scale is arbitrary, so they are Sim(3)-aligned onto GT first."""
+    if len(ok) < 3:
+        return est[ok] if len(ok) else None
+    if run.depth == "gt":
+        return est[ok]
+    R, t, s = umeyama_alignment(est[ok, :3, 3], gt[ok, :3, 3], with_scale=True)
+    return apply_alignment(est[ok], R, t, s)
 
 
 def _frame_rows(res) -> list:

@@ -45,7 +45,9 @@ class TrackerConfig:
 
 @dataclass(frozen=True)
 class TrackStats:
-    """What one call to Tracker.track did (for the per-frame statistics)."""
+    """What one call to Tracker.track did (for the per-frame statistics): matched_last =
+    inliers against the last frame; tracked = map points matched (last frame + local map)
+    before the final optimisation; inliers = those that survived it."""
     state: str
     matched_last: int
     tracked: int
@@ -124,7 +126,7 @@ class Tracker:
         if keyframe:
             self._add_keyframe(frame)
         self._accept(frame, keyframe)
-        return TrackStats(OK, matched_last, res2.n_inliers, res2.n_inliers, keyframe, n_new)
+        return TrackStats(OK, matched_last, len(both), res2.n_inliers, keyframe, n_new)
 
     def _search(self, frame, T_c_w, ids, th, free=None) -> Matches:
         m = search_by_projection(frame, T_c_w, self.map.points[ids], self.map.desc[ids],
