@@ -84,8 +84,9 @@ book-html: $(STAMP)
 
 # --- the course (docs/INSTRUCTORS.md) ----------------------------------------------------
 # release: exercises/ from solutions/ (byte-stable); student: the bundle a student receives.
-# grade:   make grade SUBMISSIONS=folder/  -> grades.csv, grades.json, feedback/
+# grade:   make grade SUBMISSIONS=folder/ SECRET=4711  -> grades.csv, grades.json, feedback/
 SUBMISSIONS ?= submissions
+SECRET ?= 0
 release: $(STAMP)
 	$(VENV)/bin/scdepth-mini release
 
@@ -94,7 +95,7 @@ student: $(STAMP)
 
 grade: $(STAMP)
 	OMP_NUM_THREADS=1 $(VENV)/bin/scdepth-mini grade $(SUBMISSIONS) --out grades.csv --json grades.json \
-		--feedback feedback --jobs 2
+		--feedback feedback --jobs 2 --secret $(SECRET)
 
 # Each benchmarks/bench_*.py prints its figures and writes outputs/bench/<name>.json;
 # report.py merges them into benchmarks/results.json and rewrites the README's table.
