@@ -133,15 +133,15 @@ runs every `val_every` steps.
 * **fast mode** (`SCDEPTH_FAST=1`, what CI runs): two steps of the `cpu-tiny` preset
   with batch 1, just to see the loop run, and then the **shipped** checkpoint `corridor_full`
   (800 steps of `cpu-small` at 64×224, about 5 minutes on 2 cores) is used for the rest.
-* **otherwise**: a real `cpu-tiny`-sized run of 1200 steps at 64×224 with the shipped
-  models' learning rate, a few minutes on 2 CPU cores.
+* **otherwise**: a real `cpu-tiny`-sized run of 300 steps at 64×224 with the shipped
+  models' learning rate (1200 steps took over 15 minutes on 2 cores; the cell prints its time).
 """)
 
 code("""
 if FAST:
     cfg = TrainConfig.preset("cpu-tiny", steps=2, batch_size=1, train_frames=6, val_frames=3)
 else:
-    cfg = TrainConfig.preset("cpu-tiny", steps=1200, lr=5e-4, batch_size=4, val_every=200)
+    cfg = TrainConfig.preset("cpu-tiny", steps=300, lr=5e-4, batch_size=4, val_every=100)
 print(cfg.scene, f"{cfg.height}x{cfg.width}", "steps", cfg.steps, "batch", cfg.batch_size, "lr", cfg.lr,
       "encoder", cfg.encoder)
 result = train(cfg, progress=True)
