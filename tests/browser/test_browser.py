@@ -192,6 +192,13 @@ def image_state(img):
     return img.get_attribute("src") or "", img.evaluate(PIXELS_JS)
 
 
+def scroll_to(target):
+    """Scroll ``target`` (a Locator) to the middle of the viewport. Playwright's own
+    scroll_into_view_if_needed waits for the element to be "stable" (same box for two animation
+    frames), which a cell next to a live rerun viewer or a redrawing widget may never be."""
+    target.first.evaluate("el => el.scrollIntoView({block: 'center', inline: 'nearest'})")
+
+
 def move_slider(page, cell, label: str | None):
     """Drag the slider named ``label`` (else the first) of ``cell``; returns (before, after) readouts."""
     sliders = cell.locator(".widget-slider")
@@ -203,7 +210,7 @@ def move_slider(page, cell, label: str | None):
     readout = slider.locator(".widget-readout")
     before = readout.inner_text().strip()
     handle, track = slider.locator(".noUi-handle").first, slider.locator(".noUi-target").first
-    handle.scroll_into_view_if_needed()
+    scroll_to(handle)
     hb, tb = handle.bounding_box(), track.bounding_box()
     x0, y0 = hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2
     frac = 0.25 if (x0 - tb["x"]) / tb["width"] > 0.5 else 0.75
@@ -237,7 +244,7 @@ def test_chapter_in_browser(name, lab, browser):
         screenshots wait for the element to be "stable", which never happens next to a live viewer.)"""
         p, clip = OUT / f"{name}_{tag}.png", None
         if target is not None:
-            target.scroll_into_view_if_needed()
+            scroll_to(target)
             box = target.bounding_box()
             x0, y0 = max(box["x"], 0), max(box["y"], 0)
             x1, y1 = min(box["x"] + box["width"], VIEWPORT["width"]), min(box["y"] + box["height"], VIEWPORT["height"])
@@ -266,7 +273,7 @@ def test_chapter_in_browser(name, lab, browser):
         pngs = outputs.locator(PNG_IMG)
         assert pngs.count() > 0, f"{name}: no PNG image output (matplotlib figure) after Run All"
         fig = pngs.first
-        fig.scroll_into_view_if_needed()
+        scroll_to(fig)
         page.wait_for_function("(img) => img.complete && img.naturalWidth > 0", arg=fig.element_handle(),
                                timeout=15_000)
         shot("figure", outputs.locator(".jp-CodeCell", has=page.locator(PNG_IMG)).first)
@@ -278,7 +285,7 @@ def test_chapter_in_browser(name, lab, browser):
             named = cells.filter(has=page.locator(".widget-slider .widget-label", has_text=re.compile(
                 rf"^\s*{re.escape(cfg['slider'])}\s*$"))) if cfg["slider"] else cells
             cell = named.first if named.count() else cells.first
-            cell.scroll_into_view_if_needed()
+            scroll_to(cell)
             img = cell.locator(".jp-OutputArea-output img").first
             page.wait_for_function("(img) => img.complete && img.naturalWidth > 0", arg=img.element_handle(),
                                    timeout=15_000)
@@ -305,7 +312,7 @@ def test_chapter_in_browser(name, lab, browser):
         if want_rerun:
             canvas = outputs.locator(".jp-OutputArea-output canvas")
             canvas.first.wait_for(state="attached", timeout=120_000)
-            canvas.first.scroll_into_view_if_needed()
+            scroll_to(canvas.first)
             page.wait_for_function("(c) => c.getBoundingClientRect().width > 100 && "
                                    "c.getBoundingClientRect().height > 100", arg=canvas.first.element_handle(),
                                    timeout=60_000)
