@@ -271,9 +271,8 @@ CELLS = [
 ]
 
 
-def render() -> str:
-    return nbgen.render("ch00", CELLS)
-
+CH = nbgen.Chapter("00", TARGET, CELLS)
+render = CH.render
 
 if __name__ == "__main__":
-    sys.exit(nbgen.main(TARGET, render))
+    sys.exit(CH.main())

@@ -290,9 +290,8 @@ CELLS = [
 ]
 
 
-def render() -> str:
-    return nbgen.render("ch01", CELLS)
-
+CH = nbgen.Chapter("01", TARGET, CELLS)
+render = CH.render
 
 if __name__ == "__main__":
-    sys.exit(nbgen.main(TARGET, render))
+    sys.exit(CH.main())

@@ -237,9 +237,8 @@ CELLS = [
 ]
 
 
-def render() -> str:
-    return nbgen.render("ch02", CELLS)
-
+CH = nbgen.Chapter("02", TARGET, CELLS)
+render = CH.render
 
 if __name__ == "__main__":
-    sys.exit(nbgen.main(TARGET, render))
+    sys.exit(CH.main())

@@ -301,9 +301,8 @@ CELLS = [
 ]
 
 
-def render() -> str:
-    return nbgen.render("ch03", CELLS)
-
+CH = nbgen.Chapter("03", TARGET, CELLS)
+render = CH.render
 
 if __name__ == "__main__":
-    sys.exit(nbgen.main(TARGET, render))
+    sys.exit(CH.main())

@@ -250,9 +250,8 @@ CELLS = [
 ]
 
 
-def render() -> str:
-    return nbgen.render("ch04", CELLS)
-
+CH = nbgen.Chapter("04", TARGET, CELLS)
+render = CH.render
 
 if __name__ == "__main__":
-    sys.exit(nbgen.main(TARGET, render))
+    sys.exit(CH.main())

@@ -6,22 +6,13 @@ notebook is the generated artefact; edit this script, not the notebook.
 from __future__ import annotations
 
 import sys
-import textwrap
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import nbgen  # noqa: E402  (book/_build/nbgen.py: render() and main() shared by the chapters)
 
-CHAPTER, NAME = "12", "12_tsdf_fusion.ipynb"
-CELLS: list[tuple[str, str]] = []
-
-
-def md(text: str) -> None:
-    CELLS.append(("markdown", textwrap.dedent(text).strip("\n")))
-
-
-def code(text: str) -> None:
-    CELLS.append(("code", textwrap.dedent(text).strip("\n")))
+CH = nbgen.Chapter("12", "12_tsdf_fusion.ipynb")
+md, code = CH.md, CH.code
 
 
 md("""
@@ -331,13 +322,7 @@ print(f"chapter run time: {time.perf_counter() - T_START:.1f} s")
 """)
 
 
-TARGET = NAME
-
-
-def render() -> str:
-    """The notebook's exact text (book/_build/nbgen.py: ids "chNN-<index>", no outputs, nbformat 4.5)."""
-    return nbgen.render(f"ch{CHAPTER}", CELLS)
-
+TARGET, render = CH.target, CH.render
 
 if __name__ == "__main__":
-    sys.exit(nbgen.main(TARGET, render))
+    sys.exit(CH.main())

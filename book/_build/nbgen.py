@@ -1,12 +1,15 @@
 """Write book notebooks from Python: deterministic cell ids, no outputs, nbformat 4.5.
 
-A chapter generator (``book/_build/make_chNN.py``) lists its cells with :func:`md` and
-:func:`code` and calls :func:`main`:
+A chapter generator (``book/_build/make_chNN.py``) collects its cells in a :class:`Chapter`
+and exposes ``TARGET`` and ``render`` for the test:
 
-    TARGET = "02_inverse_warping.ipynb"
-    CELLS = [md("# 02 ..."), code("import torch"), ...]
-    def render() -> str: return nbgen.render("ch02", CELLS)
-    if __name__ == "__main__": nbgen.main(TARGET, render)
+    CH = nbgen.Chapter("02", "02_inverse_warping.ipynb")
+    md, code = CH.md, CH.code
+    md("# 02 ..."); code("import torch"); ...
+    TARGET, render = CH.target, CH.render
+    if __name__ == "__main__": sys.exit(CH.main())
+
+(A chapter may also pass a ready list of :func:`md`/:func:`code` cells as ``Chapter(..., cells)``.)
 
 Cell ids are ``<prefix>-<index>`` ("ch02-03"), so regenerating an unchanged chapter gives
 the same bytes; ``tests/test_notebooks.py`` checks that the committed notebook equals
@@ -52,6 +55,30 @@ def build(prefix: str, cells) -> nbformat.NotebookNode:
 def render(prefix: str, cells) -> str:
     """The exact text of the notebook file (1-space JSON indent as Jupyter writes it)."""
     return nbformat.writes(build(prefix, cells)) + "\n"
+
+
+class Chapter:
+    """The cells of one chapter: ``number`` "NN" gives the ids ``chNN-<index>``; ``target`` is the
+    notebook's file name in book/; ``cells`` optional initial ``(kind, text)`` pairs."""
+
+    def __init__(self, number: str, target: str, cells=None):
+        self.prefix, self.target, self.cells = f"ch{number}", target, list(cells or [])
+
+    def md(self, text: str) -> None:
+        """Append a markdown cell."""
+        self.cells.append(md(text))
+
+    def code(self, text: str) -> None:
+        """Append a code cell."""
+        self.cells.append(code(text))
+
+    def render(self) -> str:
+        """The notebook's exact text (see :func:`render`)."""
+        return render(self.prefix, self.cells)
+
+    def main(self) -> int:
+        """Write (or with ``--check`` compare) book/<target>; see :func:`main`."""
+        return main(self.target, self.render)
 
 
 def main(target: str, render_fn) -> int:
