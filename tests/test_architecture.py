@@ -35,6 +35,7 @@ LAYERS = {
     "slam.tracking": 2,
     "slam.optimize": 2,
     "slam.mapping": 2,
+    "slam.two_view": 2,  # ratio matching, reprojection error, triangulation (the monocular baseline)
     "slam.bundle": 2,  # windowed local bundle adjustment (scipy least_squares)
     "train": 3,
     "evaluate": 3,  # scdepth-mini eval: a checkpoint on a held-out sequence (uses train's loader)

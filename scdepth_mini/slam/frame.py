@@ -79,6 +79,16 @@ def keypoint_depth(depth: np.ndarray, uv: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(d) & (d > 0), d, 0.0)
 
 
+def project_points(points_w: np.ndarray, T_c_w: np.ndarray, K: np.ndarray):
+    """World points (M,3) -> (uv (M,2), z (M,)) in the camera T_c_w; z <= 0 is behind."""
+    p_c = points_w @ T_c_w[:3, :3].T + T_c_w[:3, 3]
+    z = p_c[:, 2]
+    safe = np.where(np.abs(z) > 1e-9, z, 1e-9)
+    u = K[0, 0] * p_c[:, 0] / safe + K[0, 2]
+    v = K[1, 1] * p_c[:, 1] / safe + K[1, 2]
+    return np.stack([u, v], axis=1), z
+
+
 def right_coordinate(u: np.ndarray, depth: np.ndarray, bf: float) -> np.ndarray:
     """Virtual right-image column ``u_R = u − bf/d`` (N,); −1 where depth <= 0 (ORB-SLAM2's mark)."""
     u, depth = np.asarray(u, np.float64), np.asarray(depth, np.float64)

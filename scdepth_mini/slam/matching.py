@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from scdepth_mini.slam.frame import SCALE_FACTOR, Frame
+from scdepth_mini.slam.frame import SCALE_FACTOR, Frame, project_points  # noqa: F401  (re-exported)
 
 TH_HIGH = 100  # max Hamming distance of a match (ORB-SLAM2 ORBmatcher::TH_HIGH)
 MAX_CANDIDATES = 16  # the nearest keypoints inside the radius that are compared per point
@@ -28,16 +28,6 @@ def hamming(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         raise ValueError(f"hamming: expected two uint8 arrays of one shape, got {a.shape} {a.dtype} "
                          f"and {b.shape} {b.dtype}")
     return _POPCOUNT[np.bitwise_xor(a, b)].sum(axis=-1)
-
-
-def project_points(points_w: np.ndarray, T_c_w: np.ndarray, K: np.ndarray):
-    """World points (M,3) -> (uv (M,2), z (M,)) in the camera T_c_w; z <= 0 is behind."""
-    p_c = points_w @ T_c_w[:3, :3].T + T_c_w[:3, 3]
-    z = p_c[:, 2]
-    safe = np.where(np.abs(z) > 1e-9, z, 1e-9)
-    u = K[0, 0] * p_c[:, 0] / safe + K[0, 2]
-    v = K[1, 1] * p_c[:, 1] / safe + K[1, 2]
-    return np.stack([u, v], axis=1), z
 
 
 @dataclass(frozen=True)

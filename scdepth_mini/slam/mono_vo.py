@@ -30,6 +30,7 @@ import numpy as np
 from scdepth_mini.metrics.odometry import ScaleDrift, scale_drift  # noqa: F401  (re-exported)
 from scdepth_mini.metrics.trajectory import ate
 from scdepth_mini.slam.frame import DEFAULT_FEATURES, Frame, make_frame, make_orb
+from scdepth_mini.slam.two_view import ratio_matches, reprojection_error, triangulate
 
 STATES = ("INIT", "OK", "LOST")
 ScaleArg = "None | float | Callable[[int, int], float]"
@@ -149,22 +150,11 @@ class MonoVO:
         self.tracked = int((frame.map_ids >= 0).sum())
         return np.linalg.inv(frame.T_c_w)
 
-    def _match(self, desc_a: np.ndarray, desc_b: np.ndarray) -> "tuple[np.ndarray, np.ndarray]":
-        """Lowe-ratio Hamming matches a -> b, one per b keypoint: index arrays (M,), (M,)."""
-        if len(desc_a) < 2 or len(desc_b) < 2:
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        pairs = [(m[0].distance, m[0].queryIdx, m[0].trainIdx) for m in self.matcher.knnMatch(desc_a, desc_b, k=2)
-                 if len(m) == 2 and m[0].distance < self.ratio * m[1].distance]
-        best: dict = {}
-        for d, a, b in sorted(pairs):
-            best.setdefault(b, a)
-        ib = np.fromiter(best.keys(), np.int64, len(best))
-        return np.fromiter(best.values(), np.int64, len(best)), ib
-
     def _try_init(self, frame: Frame) -> "np.ndarray | None":
         """Two-view initialisation against the reference frame (essential matrix + triangulation)."""
         ref = self._ref
-        i_ref, i_cur = self._match(ref.feats.desc, frame.feats.desc) if ref is not None else ([], [])
+        i_ref, i_cur = ([], []) if ref is None else ratio_matches(self.matcher, ref.feats.desc, frame.feats.desc,
+                                                                  self.ratio)
         if len(i_ref) < self.min_points:  # reference lost from view: start again from here
             self._ref = frame
             return None
@@ -182,7 +172,7 @@ class MonoVO:
         # a reference never tracked (after LOST) is anchored at the last tracked pose
         T_ref_w = ref.T_c_w if ref.T_c_w is not None else self._last.T_c_w if self._last else np.eye(4)
         T_cur_w = _pose(R, t.ravel() * scale) @ T_ref_w
-        X, good = self._triangulate(T_ref_w, T_cur_w, uv_ref, uv_cur)
+        X, good = triangulate(self.K, T_ref_w, T_cur_w, uv_ref, uv_cur, self.reproj_px, self.min_cos)
         good &= mask.ravel() > 0
         if good.sum() < self.min_points:
             return None
@@ -197,21 +187,6 @@ class MonoVO:
         self.scales.append(float(scale))
         self.tracked = self.inliers = int(good.sum())
         return np.linalg.inv(T_cur_w)
-
-    def _triangulate(self, T1_c_w, T2_c_w, uv1, uv2) -> "tuple[np.ndarray, np.ndarray]":
-        """World points (M,3) from two posed views' (M,2) pixels and a (M,) bool mask of the
-        good ones: in front of both cameras, reprojection < reproj_px, ray angle ≥ min."""
-        X_h = cv2.triangulatePoints(self.K @ T1_c_w[:3], self.K @ T2_c_w[:3], uv1.T, uv2.T)  # (4,M)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            X = (X_h[:3] / X_h[3]).T
-        good = np.isfinite(X).all(axis=1)
-        X = np.where(good[:, None], X, 0.0)
-        rays = []
-        for T, uv in ((T1_c_w, uv1), (T2_c_w, uv2)):
-            good &= self._reproj_error(T, X, uv) < self.reproj_px  # also: in front of the camera
-            rays.append(X - np.linalg.inv(T)[:3, 3])
-        cos = np.sum(rays[0] * rays[1], axis=1) / (np.linalg.norm(rays[0], axis=1) * np.linalg.norm(rays[1], axis=1) + 1e-12)
-        return X, good & (cos < self.min_cos)
 
     def _add_points(self, X: np.ndarray, *views: "tuple[Frame, np.ndarray]") -> None:
         """Append (M,3) world points and link them to keypoint indices (M,) of each view."""
@@ -237,7 +212,7 @@ class MonoVO:
         inl = inl.ravel()
         rvec, tvec = cv2.solvePnPRefineLM(self.points[ids[inl]], uv[inl], self.K, None, rvec, tvec)
         T_c_w = _pose(cv2.Rodrigues(rvec)[0], tvec)
-        good = self._reproj_error(T_c_w, self.points[ids], uv) < self.reproj_px
+        good = reprojection_error(self.K, T_c_w, self.points[ids], uv) < self.reproj_px
         self.inliers = int(good.sum())
         if self.inliers < self.min_inliers:
             return False
@@ -247,25 +222,18 @@ class MonoVO:
     def _map_matches(self, view: Frame, frame: Frame) -> "tuple[np.ndarray, np.ndarray]":
         """Map ids (M,) of ``view``'s keypoints matched to ``frame``'s keypoints (M,)."""
         has = np.flatnonzero(view.map_ids >= 0)
-        i_view, i_cur = self._match(view.feats.desc[has], frame.feats.desc)
+        i_view, i_cur = ratio_matches(self.matcher, view.feats.desc[has], frame.feats.desc, self.ratio)
         return view.map_ids[has[i_view]], i_cur
-
-    def _reproj_error(self, T_c_w, X, uv) -> np.ndarray:
-        """Pixel distance (M,) between world points (M,3) projected by T_c_w and uv (M,2)."""
-        X_c = X @ T_c_w[:3, :3].T + T_c_w[:3, 3]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            err = np.linalg.norm((X_c @ self.K.T)[:, :2] / X_c[:, 2:] - uv, axis=1)
-        return np.where(X_c[:, 2] > 1e-6, err, np.inf)
 
     def _update_map(self, frame: Frame) -> None:
         """Link keyframe map points the frame sees; triangulate new ones once parallax suffices."""
         kf = self._kf
-        i_kf, i_cur = self._match(kf.feats.desc, frame.feats.desc)
+        i_kf, i_cur = ratio_matches(self.matcher, kf.feats.desc, frame.feats.desc, self.ratio)
         free = frame.map_ids[i_cur] < 0
         i_kf, i_cur = i_kf[free], i_cur[free]
         ids = kf.map_ids[i_kf]
         seen = ids >= 0
-        close = self._reproj_error(frame.T_c_w, self.points[ids[seen]], frame.feats.uv[i_cur[seen]]) < self.reproj_px
+        close = reprojection_error(self.K, frame.T_c_w, self.points[ids[seen]], frame.feats.uv[i_cur[seen]]) < self.reproj_px
         frame.map_ids[i_cur[seen][close]] = ids[seen][close]
         T_cur_kf = frame.T_c_w @ np.linalg.inv(kf.T_c_w)
         H = self.K @ T_cur_kf[:3, :3] @ np.linalg.inv(self.K)  # pure-rotation homography kf -> cur
@@ -275,7 +243,7 @@ class MonoVO:
         uv_cur = frame.feats.uv[i_cur[~seen]]
         if len(uv_cur) == 0 or np.median(np.linalg.norm(uv_cur - uv_rot, axis=1)) < self.min_parallax_px:
             return
-        X, good = self._triangulate(kf.T_c_w, frame.T_c_w, uv_kf, uv_cur)
+        X, good = triangulate(self.K, kf.T_c_w, frame.T_c_w, uv_kf, uv_cur, self.reproj_px, self.min_cos)
         self._add_points(X[good], (kf, i_kf[~seen][good]), (frame, i_cur[~seen][good]))
         self._kf = frame
 
