@@ -221,27 +221,39 @@ CELLS = [
     colours = st.img[tgt][:, ::stride, ::stride].reshape(3, -1).T.numpy()      # (N,3)
     K_view = st.K
 
-    def novel_view(tx=0.0, ty=0.0, tz=0.0, rx=0.0, ry=0.0, rz=0.0, axis_angle=False):
+    from matplotlib.figure import Figure
+    from scdepth_mini.viz.widgets import Explorer   # controls -> compute -> a figure in an ipywidgets.Image
+
+    def novel_view(tx, ty, tz, rx, ry, rz, axis_angle):   # -> (pose vec, u, v, indices of points in front)
         vec = torch.tensor([[tx, ty, tz, np.radians(rx), np.radians(ry), np.radians(rz)]], dtype=torch.float32)
         T = sm.pose_vec_to_mat(vec, rotation="axis_angle" if axis_angle else "euler")
         uv, z = sm.project(cloud, K_view, T)
         u, v, z = uv[0, 0].flatten().numpy(), uv[0, 1].flatten().numpy(), z.flatten().numpy()
         order = np.argsort(-z)                          # painter's algorithm: far first
-        keep = order[z[order] > 0.05]
-        fig, ax = plt.subplots(figsize=(5, 4))
-        ax.scatter(u[keep], v[keep], c=colours[keep], s=4 * stride ** 2, marker="s", linewidths=0)
-        ax.set(xlim=(0, W - 1), ylim=(H - 1, 0), aspect="equal", title=f"pose vec {vec[0].numpy().round(3)}")
-        ax.set_xticks([]); ax.set_yticks([])
-        plt.show()
+        return vec, u, v, order[z[order] > 0.05]
 
-    slider = lambda lo, hi, step, desc: widgets.FloatSlider(0.0, min=lo, max=hi, step=step, description=desc)
-    view = widgets.interactive(novel_view,
-                               tx=slider(-0.5, 0.5, 0.02, "tx (m)"), ty=slider(-0.5, 0.5, 0.02, "ty (m)"),
-                               tz=slider(-0.5, 1.0, 0.02, "tz (m)"), rx=slider(-20, 20, 0.5, "rx (deg)"),
-                               ry=slider(-20, 20, 0.5, "ry (deg)"), rz=slider(-30, 30, 0.5, "rz (deg)"),
-                               axis_angle=widgets.Checkbox(False, description="axis-angle"))
+    def draw_view(r, _values):
+        vec, u, v, keep = r
+        fig = Figure(figsize=(5, 4), dpi=80)
+        ax = fig.subplots()
+        ax.scatter(u[keep], v[keep], c=colours[keep], s=4 * stride ** 2, marker="s", linewidths=0)
+        ax.set(xlim=(0, W - 1), ylim=(H - 1, 0), aspect="equal", xticks=[], yticks=[])
+        return fig
+
+    def describe_view(r, _values):
+        return f"pose vector <code>{r[0][0].numpy().round(3)}</code>: {len(r[3])} of {len(r[1])} points in front"
+
+    slider = lambda lo, hi, step, desc: widgets.FloatSlider(0.0, min=lo, max=hi, step=step, description=desc,
+                                                             continuous_update=False)
+    controls = dict(tx=slider(-0.5, 0.5, 0.02, "tx (m)"), ty=slider(-0.5, 0.5, 0.02, "ty (m)"),
+                    tz=slider(-0.5, 1.0, 0.02, "tz (m)"), rx=slider(-20, 20, 0.5, "rx (deg)"),
+                    ry=slider(-20, 20, 0.5, "ry (deg)"), rz=slider(-30, 30, 0.5, "rz (deg)"),
+                    axis_angle=widgets.Checkbox(False, description="axis-angle"))
+    view = Explorer("Move the camera: the target frame's points seen from a new pose", controls,
+                    novel_view, draw_view, describe_view)
     display(view)
-    view.children[0].value = 0.3      # tx = 30 cm: what a drag does (the callback redraws)
+    view.controls["tx"].value = 0.3      # tx = 30 cm: what a drag does (the callback redraws)
+    print(view.label.value)
     """),
     md(r"""
     Notice the holes that open behind near objects when you move sideways: those surfaces were
