@@ -3,8 +3,10 @@ checkpoints) with the motion model or PoseNet as the prior, PoseNet alone, the m
 baseline, ORB 2000 vs 8000, throughput per stage, and TSDF with learned depth + SLAM poses.
 
 Run from the repository root: ``python benchmarks/bench_slam.py [--frames 300]``.
-Held-out sequences (seed 1000), corridor 128×416 and room 128×160. ATE is over the tracked
-frames, "% of the path" = RMSE / GT path length. Writes outputs/bench/slam.json.
+Held-out sequences (seed 1000), corridor 128×416 and room 128×160, plus the PoseNet/SLAM
+ratio on 150-frame videos of seeds 1001-1003. Learned depth runs with the depth-edge filter
+(pseudo_rgbd.MODEL_DEPTH_EDGE_RATIO) and, for the full checkpoint, also without it. ATE is
+over the tracked frames, "% of the path" = RMSE / GT path length. Writes outputs/bench/slam.json.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence  # noqa: E402
 from scdepth_mini.demo_model import shipped_checkpoint  # noqa: E402
 from scdepth_mini.metrics.trajectory import umeyama_alignment  # noqa: E402
-from scdepth_mini.pseudo_rgbd import run_scene, trajectory_metrics  # noqa: E402
+from scdepth_mini.pseudo_rgbd import run_scene, tracker_config, trajectory_metrics  # noqa: E402
 from scdepth_mini.slam.mono_vo import tracked_ate  # noqa: E402
 from bench_fusion import fusion_accuracy  # noqa: E402
 from figures import write_figures  # noqa: E402
@@ -30,9 +32,10 @@ from figures import write_figures  # noqa: E402
 VOXEL = {"corridor": (0.2, 15.0), "room": (0.03, None)}  # (voxel m, max depth m), as bench_fusion
 
 
-def slam_figures(scene, seq, depth, init, checkpoint=None, features=2000, tag=None) -> "tuple[dict, object]":
+def slam_figures(scene, seq, depth, init, checkpoint=None, features=2000, tag=None,
+                 config=None) -> "tuple[dict, object]":
     t0 = time.perf_counter()
-    run = run_scene(scene, depth, init, seq=seq, checkpoint=checkpoint, n_features=features)
+    run = run_scene(scene, depth, init, seq=seq, checkpoint=checkpoint, n_features=features, config=config)
     r, m = run.result, run.metrics
     tag = tag or f"{depth}_{init}"
     out = {f"{tag}_ate_se3_pct": m.get("ate_se3_pct"), f"{tag}_ate_sim3_pct": m.get("ate_sim3_pct"),
@@ -74,16 +77,37 @@ def measure(scene: str, frames: int) -> dict:
         for init in ("motion", "posenet"):
             figs, run = slam_figures(scene, seq, "model", init, ckpt, tag=f"{variant}_{init}")
             out.update(figs)
-        out[f"{variant}_posenet_alone_ate_sim3_pct"] = trajectory_metrics(gt, run.posenet_T_w_c)["ate_sim3_pct"]
-        out[f"{variant}_posenet_over_slam"] = out[f"{variant}_posenet_alone_ate_sim3_pct"] / out[f"{variant}_posenet_ate_sim3_pct"]
+        alone = out[f"{variant}_posenet_alone_ate_sim3_pct"] = trajectory_metrics(gt, run.posenet_T_w_c)["ate_sim3_pct"]
+        out[f"{variant}_posenet_over_slam"] = alone / out[f"{variant}_posenet_ate_sim3_pct"]
+        out[f"{variant}_posenet_over_slam_motion"] = alone / out[f"{variant}_motion_ate_sim3_pct"]
         if variant == "full":
             fus = fusion_with_slam(seq, run, scene)
             out["full_slam_tsdf_median_vox"] = fus["median_dist_vox"]
+            for init in ("motion", "posenet"):  # without the depth-edge filter (ORB-SLAM2's keypoint depth)
+                out.update(slam_figures(scene, seq, "model", init, ckpt, tag=f"full_{init}_no_edge_filter",
+                                        config=tracker_config("model", depth_edge_ratio=None))[0])
     figs, run = slam_figures(scene, seq, "none", "motion", tag="mono")
     err, length = tracked_ate(gt, run.result, align="sim3", segment=0)
     figs.update(mono_first_map_ate_sim3_pct=100 * err / length, mono_reinits=len(run.result.inits) - 1)
     out.update(figs)
+    out.update(other_seeds(scene, (h, w)))
     return {f"{scene}_{k}": (round(v, 4) if isinstance(v, float) else v) for k, v in out.items() if v is not None}
+
+
+def other_seeds(scene: str, size, seeds=(1001, 1002, 1003), frames: int = 150) -> dict:
+    """PoseNet-alone / SLAM ATE ratios (full checkpoint, both priors) on shorter held-out videos
+    of other seeds: how much the one 300-frame figure depends on its sequence."""
+    out = {}
+    for init in ("motion", "posenet"):
+        ratios = []
+        for seed in seeds:
+            run = run_scene(scene, "model", init, seq=render_sequence(scene, frames, *size, seed=seed))
+            gt = np.linalg.inv(run.seq.T_w_c[0]) @ run.seq.T_w_c
+            ratios.append(trajectory_metrics(gt, run.posenet_T_w_c)["ate_sim3_pct"] / run.metrics["ate_sim3_pct"])
+        out[f"full_{init}_seeds_posenet_over_slam_min"] = float(min(ratios))
+        out[f"full_{init}_seeds_posenet_over_slam_median"] = float(np.median(ratios))
+        print(f"  seeds {seeds} x {frames} frames, {init}: PoseNet/SLAM ratios {np.round(ratios, 2).tolist()}", flush=True)
+    return out
 
 
 def main() -> None:

@@ -13,7 +13,7 @@ GT to predicted depth on frame 0 (stated in the run's ``notes``).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -29,6 +29,19 @@ from scdepth_mini.train import load_checkpoint, predict_depths
 
 DEPTH_SOURCES = ("gt", "model", "none")
 INITS = ("motion", "posenet")
+# Network depth is upsampled from the network's size and smooth across occlusion boundaries,
+# where ORB corners concentrate: keypoints whose 3×3 depth neighbourhood spans more than 5 %
+# get no depth (2-dof edges). bench_slam measures the tracker with and without it.
+MODEL_DEPTH_EDGE_RATIO = 1.05
+
+
+def tracker_config(depth: str, **overrides) -> TrackerConfig:
+    """The tracker's settings for a depth source: TrackerConfig's defaults (ORB-SLAM2's), plus
+    ``depth_edge_ratio = MODEL_DEPTH_EDGE_RATIO`` for network depth; ``overrides`` win."""
+    if depth not in DEPTH_SOURCES:
+        raise ValueError(f"depth: expected one of {DEPTH_SOURCES}, got {depth!r}")
+    edges = MODEL_DEPTH_EDGE_RATIO if depth == "model" else None
+    return replace(TrackerConfig(depth_edge_ratio=edges), **overrides)
 
 
 @dataclass(frozen=True)
@@ -81,6 +94,7 @@ class SceneRun:
     posenet_T_w_c: "np.ndarray | None" = None
     depths: "np.ndarray | None" = None
     notes: tuple = field(default_factory=tuple)
+    config: "TrackerConfig | None" = None  # the tracker's settings (None: the monocular baseline)
 
 
 def trajectory_metrics(gt: np.ndarray, est: np.ndarray) -> dict:
@@ -99,13 +113,15 @@ def trajectory_metrics(gt: np.ndarray, est: np.ndarray) -> dict:
 
 def run_scene(scene: str = "corridor", depth: str = "gt", init: str = "motion", *, frames: int = 300,
               seed: int = 1000, size: "tuple[int, int] | None" = None, checkpoint=None,
-              n_features: int = 2000, config: TrackerConfig = TrackerConfig(), progress: bool = False,
+              n_features: int = 2000, config: "TrackerConfig | None" = None, progress: bool = False,
               seq=None) -> SceneRun:
     """Render ``scene`` and track it; see the module docstring. ``checkpoint``: a path (default
     the shipped ``<scene>_full``) used for depth="model" and/or init="posenet"; ``seq``: an
-    already rendered Sequence of ``scene`` to use instead of rendering (frames/seed/size unused)."""
+    already rendered Sequence of ``scene`` to use instead of rendering (frames/seed/size unused);
+    ``config``: the tracker's settings, default :func:`tracker_config` ``(depth)``."""
     if depth not in DEPTH_SOURCES:
         raise ValueError(f"depth: expected one of {DEPTH_SOURCES}, got {depth!r}")
+    config = config if config is not None else tracker_config(depth)
     if init not in INITS:
         raise ValueError(f"init: expected one of {INITS}, got {init!r}")
     h, w = size or DEFAULT_SIZES[scene]
@@ -127,7 +143,7 @@ def run_scene(scene: str = "corridor", depth: str = "gt", init: str = "motion", 
             notes.append(f"PoseNet translations scaled by {s:.4g} (median GT/predicted depth, frame 0)")
     result = run_slam(seq.images, depths, seq.K, guesses, n_features=n_features, config=config, progress=progress)
     return SceneRun(scene, depth, init, seq, result, trajectory_metrics(gt, result.T_w_c),
-                    net.T_w_c if net else None, depths, tuple(notes))
+                    net.T_w_c if net else None, depths, tuple(notes), config)
 
 
 def _networks_for(scene: str, seq, checkpoint) -> NetworkVideo:
@@ -146,6 +162,7 @@ def write_run(run: SceneRun, out_dir) -> dict:
     tracked frames only; TUM timestamps = frame numbers), metrics.json, frames.json,
     map_points.npy, keyframes.json, trajectory.png (top view) and tracking.png (tracked
     keypoints per frame, the paper's Fig. 9 in miniature). Returns {name: path}."""
+    import dataclasses
     import json
     from pathlib import Path
 
@@ -166,6 +183,8 @@ def write_run(run: SceneRun, out_dir) -> dict:
     frames = _frame_rows(res)
     meta = dict(scene=run.scene, depth=run.depth, init=run.init, frames=len(gt), tracked_frames=ok.tolist()
                 if len(ok) < len(gt) else "all", notes=list(run.notes), **run.metrics)
+    if run.config is not None:
+        meta["tracker"] = dataclasses.asdict(run.config)
     paths["metrics.json"].write_text(json.dumps(meta, indent=1))
     paths["frames.json"].write_text(json.dumps(frames))
     np.save(paths["map_points.npy"], getattr(res, "map_points", np.zeros((0, 3))))

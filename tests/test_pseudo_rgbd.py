@@ -12,7 +12,8 @@ from scdepth_mini.data import render_sequence
 from scdepth_mini.demo_model import shipped_checkpoint
 from scdepth_mini.geometry import pose_vec_to_mat
 from scdepth_mini.metrics.trajectory_io import read_trajectory
-from scdepth_mini.pseudo_rgbd import chain, network_video, run_scene, trajectory_metrics
+from scdepth_mini.pseudo_rgbd import MODEL_DEPTH_EDGE_RATIO, chain, network_video, run_scene, tracker_config, trajectory_metrics
+from scdepth_mini.slam.tracking import TrackerConfig
 from scdepth_mini.train import load_checkpoint
 
 
@@ -72,6 +73,26 @@ def test_cli_slam_writes_a_run(tmp_path, depth, init):
         est = read_trajectory(out / "est_kitti.txt", "kitti")
         assert len(est.T_w_c) == 12 and metrics["tracked_fraction"] == 1.0
         assert np.load(out / "map_points.npy").shape[1] == 3
+
+
+def test_cli_slam_depth_edge_ratio_is_recorded(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert cli.main(["slam", "--frames", "6", "--out", str(out)]) == 0  # GT depth: ORB-SLAM2's (no filter)
+    assert json.loads((out / "metrics.json").read_text())["tracker"]["depth_edge_ratio"] is None
+    assert cli.main(["slam", "--frames", "6", "--depth-edge-ratio", "1.2", "--out", str(out)]) == 0
+    assert json.loads((out / "metrics.json").read_text())["tracker"]["depth_edge_ratio"] == 1.2
+    for bad in ("1", "0.9", "inf", "x"):
+        with pytest.raises(SystemExit):
+            cli.main(["slam", "--depth-edge-ratio", bad, "--out", str(out)])
+        assert "--depth-edge-ratio: expected 0 (off) or a number > 1" in capsys.readouterr().err
+
+
+def test_tracker_config_filters_depth_edges_for_network_depth_only():
+    assert tracker_config("model").depth_edge_ratio == MODEL_DEPTH_EDGE_RATIO > 1
+    assert tracker_config("gt").depth_edge_ratio is None and tracker_config("none").depth_edge_ratio is None
+    assert tracker_config("model", depth_edge_ratio=None, local_ba=True) == TrackerConfig(local_ba=True)
+    with pytest.raises(ValueError, match="depth: expected one of"):
+        tracker_config("lidar")
 
 
 def test_cli_slam_bad_frames(capsys):

@@ -9,7 +9,8 @@ from scdepth_mini.data import render_sequence
 from scdepth_mini.geometry import euler_to_mat
 from scdepth_mini.metrics.trajectory import ate
 from scdepth_mini.slam import PseudoRGBDSLAM, run_slam
-from scdepth_mini.slam.frame import Features, Frame, right_coordinate
+from scdepth_mini.slam.frame import Features, Frame, keypoint_depth, right_coordinate
+from scdepth_mini.slam.tracking import TrackerConfig
 from scdepth_mini.slam.mapping import KeyFrame, Map, new_point_candidates
 from scdepth_mini.slam.matching import hamming, project_points, search_by_projection
 from scdepth_mini.slam.optimize import CHI2_3DOF, huber_weight, jacobians, optimize_pose, residuals
@@ -50,6 +51,24 @@ class TestFramePieces:
     def test_right_coordinate(self):
         u, d = np.array([100.0, 50.0, 10.0]), np.array([2.0, 0.0, 8.0])
         assert np.allclose(right_coordinate(u, d, BF), [100 - 4, -1, 10 - 1])
+
+    def test_keypoint_depth_drops_depth_edges_only_when_asked(self):
+        depth = np.full((20, 30), 2.0)
+        depth[:, 15:] = 8.0  # an occlusion boundary between columns 14 and 15
+        depth[3, 3] = 0.0  # a hole
+        depth[10:, :6] = 2.0 + 0.01 * np.arange(6)  # a gentle slope: 0.5 % per pixel
+        uv = np.array([[14.0, 5], [15.2, 5], [8, 5], [25, 5], [4, 3], [3, 12], [29.4, 19.3]])  # (u, v)
+        assert keypoint_depth(depth, uv).tolist() == [2, 8, 2, 8, 2, 2.03, 8]  # nearest pixel; hole at (3,3) not hit
+        got = keypoint_depth(depth, uv, edge_ratio=1.05)
+        # both sides of the step lose their depth, so does the hole's neighbour; the slope and the
+        # clipped corner pixel (its window repeats the border) keep theirs
+        assert got.tolist() == [0, 0, 2, 8, 0, 2.03, 8]
+        assert keypoint_depth(depth, uv, edge_ratio=5.0).tolist() == [2, 8, 2, 8, 0, 2.03, 8]
+        for bad in (1.0, 0.5, float("nan"), True):
+            with pytest.raises(ValueError, match="edge_ratio"):
+                keypoint_depth(depth, uv, edge_ratio=bad)
+            with pytest.raises(ValueError, match="depth_edge_ratio"):
+                TrackerConfig(depth_edge_ratio=bad)
 
     def test_new_points_close_and_at_least_min(self):
         f = _frame(np.zeros((6, 2)), depth=np.array([5.0, 1.0, 0.0, 3.0, 9.0, 2.0]))

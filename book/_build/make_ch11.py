@@ -48,22 +48,19 @@ import ipywidgets as widgets
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
-import torch.nn.functional as F
 from IPython.display import display
 from tqdm.auto import tqdm
 
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence
-from scdepth_mini.data.tensors import images_to_tensor, normalize
 from scdepth_mini.demo_model import shipped_checkpoint
-from scdepth_mini.geometry import pose_vec_to_mat
 from scdepth_mini.metrics.trajectory import ate_result
-from scdepth_mini.pseudo_rgbd import NetworkVideo, chain, run_scene, trajectory_metrics
+from scdepth_mini.pseudo_rgbd import MODEL_DEPTH_EDGE_RATIO, network_video, run_scene, tracker_config, trajectory_metrics
 from scdepth_mini.slam import run_slam
 from scdepth_mini.slam.frame import extract_orb, keypoint_depth, make_orb, right_coordinate
 from scdepth_mini.slam.mono_vo import tracked_ate
 from scdepth_mini.slam.optimize import CHI2_2DOF, CHI2_3DOF, chi2_of, huber_weight, optimize_pose, residuals
 from scdepth_mini.slam.system import BASELINE_OF_MEDIAN, CLOSE_OF_BASELINE
-from scdepth_mini.train import load_checkpoint, predict_depths
+from scdepth_mini.train import load_checkpoint
 from scdepth_mini.viz import rerun_log
 from scdepth_mini.viz import widgets as apps
 from scdepth_mini.viz.plots import tracked_keypoints, trajectory_top_view
@@ -210,42 +207,62 @@ later step inherits it. `slam.mono_vo` is such a baseline (no bundle adjustment,
 with a *new* scale when lost).
 
 Now the whole system on the video. The learned-depth runs need the networks' depth and
-relative poses for every frame; as in chapter 10, PoseNet runs on batches of pairs (the
-library's `network_video` does one pair at a time, which is slow on a CPU).
+relative poses for every frame: `pseudo_rgbd.network_video` runs DepthNet on every frame and
+PoseNet on batches of consecutive pairs.
 """)
 
 code("""
-@torch.no_grad()
-def network_outputs(depth_net, pose_net, images, net_size, batch=16):
-    \"\"\"pseudo_rgbd.NetworkVideo (depths at the images' size, T_{i-1}_i, chained T_w_c) with batched PoseNet.\"\"\"
-    x = images_to_tensor(images)
-    small = F.interpolate(x, size=net_size, mode="bilinear", align_corners=False)
-    depth = predict_depths(depth_net, small)                                    # (N,1,h,w) network units
-    depth = F.interpolate(depth, size=x.shape[-2:], mode="bilinear", align_corners=False)[:, 0].double().numpy()
-    norm = normalize(small)
-    rel = np.tile(np.eye(4), (len(images), 1, 1))
-    for a in range(1, len(images), batch):
-        b = min(a + batch, len(images))
-        rel[a:b] = pose_vec_to_mat(pose_net(norm[a:b], norm[a - 1:b - 1]).double()).numpy()
-    return NetworkVideo(depth, rel, chain(rel))
-
-
 net = {}
 for v in tqdm(("full", "no_lg"), desc="networks"):
     depth_net, pose_net, cfg = load_checkpoint(shipped_checkpoint("corridor", v))
-    net[v] = network_outputs(depth_net, pose_net, seq.images, (cfg.height, cfg.width))
+    net[v] = network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width))   # batched PoseNet
 
-RUNS = {                        # name: (depth maps, relative-pose prior or None = constant velocity)
-    "GT depth, motion model": (seq.depths, None),
-    "learned (full), motion model": (net["full"].depths, None),
-    "learned (full), PoseNet prior": (net["full"].depths, net["full"].rel_poses),
-    "learned (no L_G), PoseNet prior": (net["no_lg"].depths, net["no_lg"].rel_poses),
+d_net = net["full"].depths[0]
+plain = keypoint_depth(d_net, feats.uv)                                   # ORB-SLAM2: every depth
+kept = keypoint_depth(d_net, feats.uv, edge_ratio=MODEL_DEPTH_EDGE_RATIO)  # off depth edges only
+edge = (plain > 0) & (kept == 0)
+gt_kp = keypoint_depth(seq.depths[0], feats.uv)
+valid = (plain > 0) & (gt_kp > 0)
+s0 = np.median(gt_kp[valid] / plain[valid])                              # median scaling, as in chapter 09
+rel_err = lambda sel: np.median(np.abs(s0 * plain[sel & valid] - gt_kp[sel & valid]) / gt_kp[sel & valid])
+print(f"frame 0: {edge.sum()} of {len(feats)} keypoints sit on a depth edge of the network's depth "
+      f"({edge.mean():.0%}); median relative depth error there {rel_err(edge):.1%}, elsewhere {rel_err(~edge):.1%}")
+fig, ax = plt.subplots(figsize=(10, 2.8), layout="constrained")
+ax.imshow(d_net, cmap="turbo_r")
+ax.scatter(feats.uv[~edge, 0], feats.uv[~edge, 1], s=5, c="white", label="keeps its depth (3-dof)")
+ax.scatter(feats.uv[edge, 0], feats.uv[edge, 1], s=7, c="black", label="on a depth edge: 2-dof")
+ax.legend(loc="lower right", fontsize=8)
+ax.set_title(f"network depth of frame 0 and its ORB keypoints (edge: max/min over 3×3 > {MODEL_DEPTH_EDGE_RATIO})")
+ax.set_axis_off()
+plt.show()
+""")
+
+md("""
+### Depth at an edge belongs to nobody
+
+ORB corners like occlusion boundaries, and there a network's depth — predicted at 64×224,
+upsampled to 128×416, smooth by construction — is a blend of the near and the far surface.
+A keypoint with such a depth gets a confident but wrong $u_R$. `pseudo_rgbd.tracker_config("model")`
+therefore drops the depth of keypoints whose 3×3 neighbourhood spans a depth ratio above
+`MODEL_DEPTH_EDGE_RATIO` (they stay in the optimisation as 2-dof edges); ground-truth runs keep
+ORB-SLAM2's rule of using every depth. The runs below use it for learned depth, and the
+full run compares it with the unfiltered tracker.
+""")
+
+code("""
+RUNS = {                        # name: (depth maps, relative-pose prior or None = constant velocity, tracker settings)
+    "GT depth, motion model": (seq.depths, None, tracker_config("gt")),
+    "learned (full), motion model": (net["full"].depths, None, tracker_config("model")),
+    "learned (full), PoseNet prior": (net["full"].depths, net["full"].rel_poses, tracker_config("model")),
+    "learned (no L_G), PoseNet prior": (net["no_lg"].depths, net["no_lg"].rel_poses, tracker_config("model")),
 }
 if not FAST:
-    RUNS["learned (no L_G), motion model"] = (net["no_lg"].depths, None)
+    RUNS["learned (no L_G), motion model"] = (net["no_lg"].depths, None, tracker_config("model"))
+    RUNS["learned (full), PoseNet, no edge filter"] = (net["full"].depths, net["full"].rel_poses,
+                                                      tracker_config("model", depth_edge_ratio=None))
 results = {}
-for name, (depths, prior) in tqdm(RUNS.items(), desc="SLAM runs"):
-    results[name] = run_slam(seq.images, depths, K, prior)
+for name, (depths, prior, config) in tqdm(RUNS.items(), desc="SLAM runs"):
+    results[name] = run_slam(seq.images, depths, K, prior, config=config)
 mono = run_scene("corridor", "none", seq=seq)            # the monocular baseline (scale 1 from the first pair)
 results["monocular baseline"] = mono.result
 for name, r in results.items():
@@ -426,6 +443,9 @@ md("""
 >   arbitrary unit, so a fixed $bf$ would weigh the depth row of the residual differently
 >   for every checkpoint; we tie $b$ to the first frame's median depth (0.04 ×, close
 >   points below 35 $b$, like ORB-SLAM2's KITTI settings relative to a typical KITTI depth).
+> * **Depth edges.** ORB-SLAM2 uses the sensor depth of every keypoint. For network depth
+>   we drop it where the 3×3 neighbourhood spans more than 5 % (`MODEL_DEPTH_EDGE_RATIO`):
+>   `benchmarks/bench_slam.py` measures the tracker with and without it (README results).
 > * **Eq. 10** writes the depth term as a difference of disparities; ORB-SLAM2 (and this
 >   library) use $u_R$, i.e. disparity times $bf$, inside one χ² with the pixel terms.
 > * **Eq. 11**: PoseNet's pose is used as the initial guess of the *tracking*, never as a

@@ -33,21 +33,34 @@ def add(sub) -> None:
     p.add_argument("--size", type=parse_size, default=None, metavar="HxW", help="default: the scene's size")
     p.add_argument("--features", type=int, default=2000, help="ORB features per frame (default 2000)")
     p.add_argument("--local-ba", action="store_true", help="windowed local bundle adjustment at keyframes")
+    p.add_argument("--depth-edge-ratio", type=_edge_ratio, default=None, metavar="R",
+                   help="keypoints whose 3x3 depth neighbourhood spans a ratio max/min above R get no depth "
+                        "(default: 1.05 for --depth model, 0 otherwise; 0 keeps every depth, as ORB-SLAM2)")
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=_slam)
 
 
-def _slam(args) -> int:
-    import dataclasses
+def _edge_ratio(text: str) -> float:
+    """0 (off) or a finite number > 1."""
+    import argparse
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if value != 0 and not 1 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected 0 (off) or a number > 1, got {text!r}")
+    return value
 
-    from scdepth_mini.pseudo_rgbd import run_scene, write_run
-    from scdepth_mini.slam.tracking import TrackerConfig
+
+def _slam(args) -> int:
+    from scdepth_mini.pseudo_rgbd import run_scene, tracker_config, write_run
     fast = os.environ.get("SCDEPTH_FAST", "") not in ("", "0")
     frames = args.frames if args.frames is not None else (FAST_FRAMES if fast else 300)
     if frames < 3:
         print(f"scdepth-mini slam: error: argument --frames: expected at least 3, got {frames}", file=sys.stderr)
         return 2
-    cfg = dataclasses.replace(TrackerConfig(), local_ba=args.local_ba)
+    edges = {} if args.depth_edge_ratio is None else {"depth_edge_ratio": args.depth_edge_ratio or None}
+    cfg = tracker_config(args.depth, local_ba=args.local_ba, **edges)
     try:
         run = run_scene(args.scene, args.depth, args.init, frames=frames, seed=args.seed, size=args.size,
                         checkpoint=args.checkpoint, n_features=args.features, config=cfg, progress=True)

@@ -69,14 +69,31 @@ def extract_orb(img: np.ndarray, orb: "cv2.ORB | None" = None, n_features: int =
     return Features(uv, octave, desc)
 
 
-def keypoint_depth(depth: np.ndarray, uv: np.ndarray) -> np.ndarray:
+def keypoint_depth(depth: np.ndarray, uv: np.ndarray, edge_ratio: "float | None" = None) -> np.ndarray:
     """(H,W) z-depth sampled at the nearest pixel of each (N,2) keypoint -> (N,); <= 0 or
-    non-finite means "no depth" and is returned as 0."""
+    non-finite means "no depth" and is returned as 0.
+
+    ``edge_ratio`` (> 1): also 0 where the keypoint's 3×3 pixel neighbourhood spans a depth
+    ratio max/min above it (or holds a pixel without depth). Corners like occlusion
+    boundaries, and there the depth under a keypoint may belong to either surface — for
+    a network's (upsampled) depth it is a blend of both. None keeps every depth (ORB-SLAM2).
+    """
     h, w = depth.shape
     cols = np.clip(np.rint(uv[:, 0]).astype(np.int64), 0, w - 1)
     rows = np.clip(np.rint(uv[:, 1]).astype(np.int64), 0, h - 1)
     d = depth[rows, cols].astype(np.float64)
-    return np.where(np.isfinite(d) & (d > 0), d, 0.0)
+    ok = np.isfinite(d) & (d > 0)
+    if edge_ratio is not None:
+        if isinstance(edge_ratio, bool) or not np.isfinite(edge_ratio) or edge_ratio <= 1:
+            raise ValueError(f"edge_ratio: expected None or a number > 1, got {edge_ratio!r}")
+        off = np.arange(-1, 2)
+        r = np.clip(rows[:, None, None] + off[None, :, None], 0, h - 1)
+        c = np.clip(cols[:, None, None] + off[None, None, :], 0, w - 1)
+        patch = depth[r, c].reshape(len(d), 9).astype(np.float64)  # (N,9)
+        good = np.isfinite(patch).all(axis=1) & (patch.min(axis=1) > 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ok &= good & (patch.max(axis=1) <= edge_ratio * patch.min(axis=1))
+    return np.where(ok, d, 0.0)
 
 
 def project_points(points_w: np.ndarray, T_c_w: np.ndarray, K: np.ndarray):
@@ -131,11 +148,13 @@ class Frame:
 
 
 def make_frame(index: int, img: np.ndarray, depth: "np.ndarray | None", K: np.ndarray, bf: float,
-               orb: "cv2.ORB | None" = None, max_depth: float = np.inf) -> Frame:
+               orb: "cv2.ORB | None" = None, max_depth: float = np.inf,
+               edge_ratio: "float | None" = None) -> Frame:
     """Extract features and attach depth (None = monocular: every depth 0, every u_R −1).
 
     depth: (H,W) z-depth in metres (or the network's units), same size as img; keypoints
-    with depth outside (0, max_depth] count as "no depth".
+    with depth outside (0, max_depth], or on a depth edge (``edge_ratio``, see
+    :func:`keypoint_depth`), count as "no depth".
     """
     feats = extract_orb(img, orb)
     if depth is None:
@@ -144,7 +163,7 @@ def make_frame(index: int, img: np.ndarray, depth: "np.ndarray | None", K: np.nd
         depth = np.asarray(depth)
         if depth.shape != np.asarray(img).shape[:2]:
             raise ValueError(f"depth: expected shape {np.asarray(img).shape[:2]} (the image's), got {depth.shape}")
-        d = keypoint_depth(depth, feats.uv)
+        d = keypoint_depth(depth, feats.uv, edge_ratio)
         d = np.where(d <= max_depth, d, 0.0)
     return Frame(index, feats, d, right_coordinate(feats.uv[:, 0], d, bf), np.asarray(K, np.float64),
                  image_size=tuple(np.asarray(img).shape[:2]))

@@ -87,7 +87,8 @@ class PseudoRGBDSLAM:
         if self.tracker is None:
             self._start(depth)
         t0 = time.perf_counter()
-        frame = make_frame(self.index, img, depth, self.K, self.tracker.bf, self.orb)
+        frame = make_frame(self.index, img, depth, self.K, self.tracker.bf, self.orb,
+                           edge_ratio=self.config.depth_edge_ratio)
         t1 = time.perf_counter()
         use_guess = pose_guess if self.tracker.state != INIT else None
         stats = self.tracker.track(frame, use_guess)

@@ -41,6 +41,14 @@ class TrackerConfig:
     local_ba: bool = False  # windowed local bundle adjustment after each new keyframe
     ba_window: int = 5  # keyframes in the window (the oldest is fixed)
     min_new_points: int = 300  # a keyframe adds all close points, at least this many (ORB-SLAM2: 100)
+    # keypoints whose 3×3 neighbourhood spans a depth ratio above this get no depth (None: keep
+    # all, as ORB-SLAM2; pseudo_rgbd sets 1.05 for network depth); see slam.frame.keypoint_depth
+    depth_edge_ratio: "float | None" = None
+
+    def __post_init__(self):
+        r = self.depth_edge_ratio
+        if r is not None and (isinstance(r, bool) or not isinstance(r, (int, float)) or not r > 1 or r == float("inf")):
+            raise ValueError(f"TrackerConfig.depth_edge_ratio: expected None or a finite number > 1, got {r!r}")
 
 
 @dataclass(frozen=True)
