@@ -59,6 +59,7 @@ from scdepth_mini.data import denormalize, images_to_tensor, normalize, render_s
 from scdepth_mini.demo_model import shipped_checkpoint
 from scdepth_mini.train import load_checkpoint, predict_depths
 from scdepth_mini.viz import image_grid
+from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
 torch.set_num_threads(2)
 T_START = time.perf_counter()
@@ -264,17 +265,17 @@ def explore(depth_scale=1.0, pose_error_m=0.0, target=T_MOV):
     ], ncols=4, panel_size=(3.8, 1.7),
        title=f"photo {float(q.photo):.4f}   L_G {float(q.geometry):.4f}   "
              f"(|s−1|/(s+1) = {abs(depth_scale - 1) / (depth_scale + 1):.4f})")
-    display(fig)
+    return fig
 
 
-explorer = widgets.interactive(
+explorer = figure_app(
     explore,
     depth_scale=widgets.FloatSlider(value=1.0, min=0.8, max=1.25, step=0.01, description="source depth ×"),
     pose_error_m=widgets.FloatSlider(value=0.0, min=-0.6, max=0.6, step=0.05, description="pose error (m)"),
     target=widgets.IntSlider(value=T_MOV, min=1, max=N_FRAMES - 1, description="target frame"),
 )
 display(explorer)
-explorer.children[0].value = 1.1     # set once in code: the callback runs and redraws
+explorer.controls["depth_scale"].value = 1.1     # set once in code: the callback runs and redraws
 """)
 
 md("""

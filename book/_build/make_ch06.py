@@ -56,6 +56,7 @@ from scdepth_mini.models.pose_net import POSE_SCALE
 from scdepth_mini.train import load_checkpoint, predict_depths
 from scdepth_mini.viz import image_grid
 from scdepth_mini.warp import inverse_warp
+from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
 torch.set_num_threads(2)
 T_START = time.perf_counter()
@@ -169,16 +170,16 @@ def depth_range(a=DISP_ALPHA, b=DISP_BETA):
     ax.set(xlabel="sigmoid output x", ylabel="depth D (log)", ylim=(0.05, 2000),
            title=f"D in [{1 / (a + b):.4g}, {1 / b:.4g}];  x = 0.5 (an untrained net) gives D = {1 / (a / 2 + b):.3g}")
     ax.legend(fontsize=8)
-    plt.show()
+    return fig
 
 
-range_widget = widgets.interactive(
+range_widget = figure_app(
     depth_range,
     a=widgets.FloatSlider(value=DISP_ALPHA, min=1.0, max=20.0, step=0.5, description="a"),
     b=widgets.FloatLogSlider(value=DISP_BETA, base=10, min=-3, max=0, step=0.1, description="b"),
 )
 display(range_widget)
-range_widget.children[1].value = 0.1     # set once in code: the far limit drops to 10 m
+range_widget.controls["b"].value = 0.1     # set once in code: the far limit drops to 10 m
 """)
 
 md("""
@@ -234,7 +235,7 @@ def warp_with_scale(scale=POSE_SCALE):
     with torch.no_grad():
         w = inverse_warp(st.img[1:2], st.depth[2:3], pose, st.K)
     err = float(((st.img[2:3] - w.img).abs().mean(1, keepdim=True) * w.valid).sum() / w.valid.sum().clamp(min=1))
-    display(image_grid([("target", st.img[2], "rgb"),
+    return (image_grid([("target", st.img[2], "rgb"),
                         (f"source warped with the untrained pose x {scale:.3g}", w.img.clamp(0, 1), "rgb"),
                         (f"valid: {100 * float(w.valid.mean()):.0f}%", w.valid, "mask")],
                        ncols=3, panel_size=(3.8, 1.5),
@@ -242,11 +243,11 @@ def warp_with_scale(scale=POSE_SCALE):
                              f"mean L1 on valid {err:.3f}"))
 
 
-scale_widget = widgets.interactive(
+scale_widget = figure_app(
     warp_with_scale, scale=widgets.FloatLogSlider(value=POSE_SCALE, base=10, min=-3, max=0.5, step=0.25,
                                                   description="output scale"))
 display(scale_widget)
-scale_widget.children[0].value = 1.0     # set once in code: without the 0.01 the first pose is degrees off
+scale_widget.controls["scale"].value = 1.0     # set once in code: without the 0.01 the first pose is degrees off
 """)
 
 md("""

@@ -51,6 +51,7 @@ from scdepth_mini.data.snippets import SnippetDataset, augment
 from scdepth_mini.geometry import inverse_pose
 from scdepth_mini.viz import image_grid
 from scdepth_mini.warp import inverse_warp
+from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
 torch.set_num_threads(2)
 T_START = time.perf_counter()
@@ -203,15 +204,15 @@ def augment_and_warp(seed=0, max_scale=1.15):
             w = inverse_warp(imgs[1:2], depth, T, torch.as_tensor(K).float())
         err = (imgs[0:1] - w.img).abs().mean(1, keepdim=True) * w.valid
         panels.append((f"|I_t − I'_t|, {name}: mean {float(err.sum() / w.valid.sum()):.4f}", err, "error", {"vmax": 0.2}))
-    display(image_grid(panels, ncols=3, panel_size=(4.0, 1.6),
+    return (image_grid(panels, ncols=3, panel_size=(4.0, 1.6),
                        title=f"fx {seq.K[0, 0]:.1f} -> {K_aug[0, 0]:.1f}, cx {seq.K[0, 2]:.1f} -> {K_aug[0, 2]:.1f}"))
 
 
-aug_widget = widgets.interactive(
+aug_widget = figure_app(
     augment_and_warp, seed=widgets.IntSlider(value=0, min=0, max=20, description="seed"),
     max_scale=widgets.FloatSlider(value=1.15, min=1.0, max=1.6, step=0.05, description="max zoom"))
 display(aug_widget)
-aug_widget.children[1].value = 1.5     # set once in code: a strong zoom makes the stale K fail visibly
+aug_widget.controls["max_scale"].value = 1.5     # set once in code: a strong zoom makes the stale K fail visibly
 """)
 
 md("""

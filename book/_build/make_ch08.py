@@ -52,6 +52,7 @@ from scdepth_mini.demo_model import shipped_checkpoint
 from scdepth_mini.models import DepthNet, PoseNet
 from scdepth_mini.train import SnippetModel, TrainConfig, load_checkpoint, predict_depths, train
 from scdepth_mini.viz import image_grid, training_curves
+from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
 torch.set_num_threads(2)
 T_START = time.perf_counter()
@@ -256,17 +257,17 @@ def weighted(alpha=1.0, beta=0.1, gamma=0.5):
     best = list(candidates)[int(np.argmin(left))]
     ax.set(xlabel="weighted loss", title=f"α={alpha:g}, β={beta:g}, γ={gamma:g}: lowest = {best}")
     ax.invert_yaxis(); ax.legend(fontsize=8, loc="lower right")
-    plt.show()
+    return fig
 
 
-weights_widget = widgets.interactive(
+weights_widget = figure_app(
     weighted,
     alpha=widgets.FloatSlider(value=1.0, min=0.0, max=2.0, step=0.1, description="α photo"),
     beta=widgets.FloatSlider(value=0.1, min=0.0, max=2.0, step=0.05, description="β smooth"),
     gamma=widgets.FloatSlider(value=0.5, min=0.0, max=2.0, step=0.1, description="γ geometry"),
 )
 display(weights_widget)
-weights_widget.children[2].value = 0.0     # set once in code: without L_G, scale drift costs almost nothing
+weights_widget.controls["gamma"].value = 0.0     # set once in code: without L_G, scale drift costs almost nothing
 """)
 
 md("""

@@ -54,6 +54,7 @@ from scdepth_mini.evaluate import evaluate_networks, video_consistency
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
 from scdepth_mini.train import TrainConfig, load_checkpoint, predict_depths, train
 from scdepth_mini.viz import image_grid
+from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
 torch.set_num_threads(2)
 T_START = time.perf_counter()
@@ -121,7 +122,7 @@ def scale_one_frame(frame=FRAMES // 2, s=1.0):
     one_scale = depth_errors(gt, pred * global_scale, "kitti", "paper", median_scaling=False)
     p = pred[frame, 0].numpy() * global_scale
     g = seq.depths[frame]
-    display(image_grid([(f"frame {frame}", seq.images[frame], "rgb"),
+    return (image_grid([(f"frame {frame}", seq.images[frame], "rgb"),
                         ("GT", g, "depth", {"vmin": float(g.min()), "vmax": float(g.max())}),
                         (f"pred × one video scale (frame × {s:g})", p, "depth", {"vmin": float(g.min()), "vmax": float(g.max())}),
                         ("|pred − GT| / GT", np.abs(p - g) / g, "error", {"vmax": 0.5})],
@@ -130,11 +131,11 @@ def scale_one_frame(frame=FRAMES // 2, s=1.0):
                              f"one scale for the video {one_scale.abs_rel:.4f}"))
 
 
-frame_widget = widgets.interactive(
+frame_widget = figure_app(
     scale_one_frame, frame=widgets.IntSlider(value=FRAMES // 2, min=0, max=FRAMES - 1, description="frame"),
     s=widgets.FloatSlider(value=1.0, min=0.5, max=2.0, step=0.05, description="scale ×"))
 display(frame_widget)
-frame_widget.children[1].value = 1.5     # set once in code: per-frame scaling does not notice
+frame_widget.controls["s"].value = 1.5     # set once in code: per-frame scaling does not notice
 """)
 
 md("""

@@ -65,6 +65,7 @@ from scdepth_mini.slam import scale_drift
 from scdepth_mini.train import load_checkpoint
 from scdepth_mini.viz import rerun_log
 from scdepth_mini.viz.plots import trajectory_top_view
+from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
 torch.set_num_threads(2)
 T_START = time.perf_counter()
@@ -196,14 +197,14 @@ def show_alignment(k=1.0, yaw_deg=0.0):
     trajectory_top_view(gt, T, labels=("GT", f"estimate × {k:g}, yaw {yaw_deg:g}°"), ax=ax)
     ax.set_title(f"ATE none {ate(gt, T, 'none'):.2f} m | se3 {ate(gt, T, 'se3'):.2f} m | sim3 {ate(gt, T, 'sim3'):.2f} m\\n"
                  f"KITTI t_err (no alignment) {t_err:.1f} %", fontsize=9)
-    plt.show()
+    return fig
 
 
-align_widget = widgets.interactive(show_alignment,
+align_widget = figure_app(show_alignment,
                                    k=widgets.FloatSlider(value=1.0, min=0.25, max=2.0, step=0.05, description="scale k"),
                                    yaw_deg=widgets.FloatSlider(value=0.0, min=-45, max=45, step=5, description="yaw °"))
 display(align_widget)
-align_widget.children[0].value = 0.5      # set once in code: half scale; sim3 does not notice
+align_widget.controls["k"].value = 0.5      # set once in code: half scale; sim3 does not notice
 """)
 
 md("""

@@ -64,6 +64,7 @@ from scdepth_mini.train import load_checkpoint
 from scdepth_mini.viz import rerun_log
 from scdepth_mini.viz import widgets as apps
 from scdepth_mini.viz.plots import tracked_keypoints, trajectory_top_view
+from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
 torch.set_num_threads(2)
 T_START = time.perf_counter()
@@ -183,17 +184,15 @@ def robustness(outliers=0.3, noise_px=0.5, seed=0):
     caught = (~robust.inlier & bad).sum() / max(bad.sum(), 1)
     fig.suptitle(f"{bad.mean():.0%} wrong matches: robust (4 rounds) error {100 * t_r:.1f} cm, {r_r:.2f}°, "
                  f"{caught:.0%} of wrong matches rejected  |  plain LS {100 * t_p:.1f} cm, {r_p:.2f}°", fontsize=9)
-    plt.show()
-    return t_r, t_p
+    return fig
 
 
 print(f"{len(points_w)} edges; GT motion frame 0 → 1: {100 * np.linalg.norm(gt[1][:3, 3]):.1f} cm")
-robust_widget = widgets.interactive(robustness,
+robust_widget = figure_app(robustness,
                                     outliers=widgets.FloatSlider(value=0.3, min=0.0, max=0.7, step=0.05, description="wrong"),
-                                    noise_px=widgets.FloatSlider(value=0.5, min=0.0, max=3.0, step=0.25, description="noise px"),
-                                    seed=widgets.fixed(0))
+                                    noise_px=widgets.FloatSlider(value=0.5, min=0.0, max=3.0, step=0.25, description="noise px"))
 display(robust_widget)
-robust_widget.children[0].value = 0.5      # set once in code: half the matches wrong
+robust_widget.controls["outliers"].value = 0.5      # set once in code: half the matches wrong
 """)
 
 md("""

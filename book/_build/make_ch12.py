@@ -61,6 +61,7 @@ from scdepth_mini.metrics.trajectory import umeyama_alignment
 from scdepth_mini.slam import run_slam
 from scdepth_mini.train import load_checkpoint, predict_depths
 from scdepth_mini.viz import rerun_log
+from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
 torch.set_num_threads(2)
 T_START = time.perf_counter()
@@ -252,14 +253,14 @@ def explore(voxel=0.2, trunc_voxels=4.0):
     ax.set_title(f"voxel {voxel} m, τ = {trunc_voxels:g} voxels: {np.prod(vol.shape) / 1e6:.2f} M voxels, {ms:.0f} ms/frame, "
                  f"{len(mesh.vertices)} vertices, median distance {np.median(d):.2f} voxels ({100 * voxel * np.median(d):.1f} cm)",
                  fontsize=9)
-    plt.show()
+    return fig
 
 
-tsdf_widget = widgets.interactive(explore,
+tsdf_widget = figure_app(explore,
                                   voxel=widgets.Dropdown(options=[0.1, 0.2, 0.4], value=0.2, description="voxel (m)"),
                                   trunc_voxels=widgets.FloatSlider(value=4.0, min=1.0, max=10.0, step=0.5, description="τ (voxels)"))
 display(tsdf_widget)
-tsdf_widget.children[1].value = 1.0     # set once in code: a truncation of one voxel
+tsdf_widget.controls["trunc_voxels"].value = 1.0     # set once in code: a truncation of one voxel
 """)
 
 md("""

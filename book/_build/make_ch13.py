@@ -62,6 +62,7 @@ from scdepth_mini.evaluate import evaluate_checkpoint
 from scdepth_mini.metrics import depth_errors
 from scdepth_mini.train import SnippetModel, TrainConfig, batch_indices, build_networks, predict_depths, train_step
 from scdepth_mini.viz import image_grid
+from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
 torch.set_num_threads(2)
 T_START = time.perf_counter()
@@ -137,14 +138,14 @@ def motion_view(step=1, threshold=STATIC_THRESHOLD):
            title=f"step {step}: {len(imgs)} frames, static spans (kept-frame indices) {spans}")
     ax.title.set_fontsize(9)
     ax.legend(fontsize=8)
-    plt.show()
+    return fig
 
 
-motion_widget = widgets.interactive(motion_view, step=widgets.IntSlider(value=1, min=1, max=4, description="step"),
+motion_widget = figure_app(motion_view, step=widgets.IntSlider(value=1, min=1, max=4, description="step"),
                                     threshold=widgets.FloatSlider(value=STATIC_THRESHOLD, min=0.1, max=5.0, step=0.1,
                                                                   description="threshold"))
 display(motion_widget)
-motion_widget.children[0].value = 2      # set once in code: every 2nd frame
+motion_widget.controls["step"].value = 2      # set once in code: every 2nd frame
 """)
 
 md("""

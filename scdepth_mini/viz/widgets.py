@@ -30,9 +30,12 @@ POSE_NAMES = ("tx", "ty", "tz", "rx", "ry", "rz")
 
 
 def figure_png(fig: Figure) -> bytes:
-    """The figure as PNG bytes (for an ``ipywidgets.Image``)."""
+    """The figure as PNG bytes (for an ``ipywidgets.Image``); a pyplot figure is closed, so
+    the inline backend does not draw it a second time at the end of the cell."""
+    import matplotlib.pyplot as plt
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
+    plt.close(fig)
     return buf.getvalue()
 
 
@@ -44,8 +47,9 @@ class Explorer(W.VBox):
         super().__init__()
         self.controls, self.compute, self.draw, self.describe = controls, compute, draw, describe
         self.image, self.label, self.result = W.Image(format="png"), W.HTML(), None
-        self.children = [W.HTML(f"<b>{title}</b>"), W.HBox(list(controls.values()), layout=W.Layout(flex_flow="row wrap")),
-                         self.label, self.image]
+        head = [W.HTML(f"<b>{title}</b>")] if title else []
+        self.children = head + [W.HBox(list(controls.values()), layout=W.Layout(flex_flow="row wrap")),
+                                self.label, self.image]
         for w in controls.values():
             w.observe(lambda _change: self.update(), names="value")
         self.update()
@@ -58,6 +62,20 @@ class Explorer(W.VBox):
         self.result = self.compute(**values)
         self.label.value = self.describe(self.result, values)
         self.image.value = figure_png(self.draw(self.result, values))
+
+
+def figure_app(draw: Callable[..., Figure], title: str = "", **controls) -> Explorer:
+    """``ipywidgets.interactive`` without output capture: ``draw(**values) -> Figure`` is
+    redrawn into an ``ipywidgets.Image`` whenever a control (keyword → widget) changes.
+
+    Output capture (what ``interactive`` does) now and then leaves a notebook runner waiting
+    for a reply that never comes (jupyter/nbclient#312); an Image widget does not.
+    ``app.controls[name].value = v`` redraws in code; ``app.result`` is the last figure.
+    """
+    for name, w in controls.items():
+        if not isinstance(w, W.ValueWidget):
+            raise TypeError(f"{name}: expected an ipywidgets control (a ValueWidget), got {type(w).__name__}")
+    return Explorer(title, controls, compute=draw, draw=lambda fig, _values: fig, describe=lambda _fig, _values: "")
 
 
 def _slider(name: str, value: float, low: float, high: float, step: float, fmt: str = ".3f") -> W.FloatSlider:
