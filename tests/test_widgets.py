@@ -133,3 +133,25 @@ def test_slam_scrubber(seq):
     np.testing.assert_allclose(line.get_xdata(), seq.T_w_c[:2, 0, 3])  # up to frame 1
     with pytest.raises(ValueError, match="T_w_c_est"):
         widgets.slam_scrubber(seq.images, stats, seq.T_w_c[:2])
+
+
+def test_figure_app_redraws_on_change_and_closes_pyplot_figures():
+    import ipywidgets as W
+    import matplotlib.pyplot as plt
+
+    calls = []
+
+    def draw(k=1.0, n=2):
+        calls.append((k, n))
+        fig, ax = plt.subplots()
+        ax.plot(np.arange(n) * k)
+        return fig
+
+    app = widgets.figure_app(draw, k=W.FloatSlider(value=1.0, min=0, max=3), n=W.IntSlider(value=2, min=2, max=9))
+    assert calls == [(1.0, 2)] and bytes(app.image.value).startswith(PNG)
+    first = bytes(app.image.value)
+    app.controls["n"].value = 7
+    assert calls[-1] == (1.0, 7) and bytes(app.image.value) != first
+    assert plt.get_fignums() == []  # drawn into the Image only: the inline backend has nothing left to show
+    with pytest.raises(TypeError, match="k: expected an ipywidgets control"):
+        widgets.figure_app(draw, k=1.0)
