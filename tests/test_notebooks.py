@@ -169,6 +169,11 @@ def test_notebook_committed_clean(path: Path):
             assert not cell.get("outputs"), f"{path.name}: cell {i} (id {cell.id}) has committed outputs"
             assert cell.get("execution_count") is None, \
                 f"{path.name}: cell {i} (id {cell.id}) has an execution count"
+            # output capture (interactive / interact / Output) sometimes leaves nbclient waiting
+            # forever for the cell's reply (jupyter/nbclient#312): use viz.widgets.figure_app
+            for banned in ("widgets.interactive(", "@widgets.interact", "interact(", "widgets.Output("):
+                assert banned not in cell.source, \
+                    f"{path.name}: cell {i} (id {cell.id}) uses {banned!r}; use scdepth_mini.viz.widgets.figure_app"
 
 
 @pytest.mark.parametrize("folder", NOTEBOOK_DIRS)

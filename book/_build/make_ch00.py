@@ -147,22 +147,18 @@ CELLS = [
     road stay fixed in the image while the walls stream past: the camera drives forward.
     """),
     code(r"""
-    frame_out = widgets.Output()
+    from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
     def show_frame(frame=0):
-        with frame_out:
-            frame_out.clear_output(wait=True)
-            display(image_grid([
-                (f"frame {frame}", st.img[frame], "rgb"),
-                ("depth", st.depth[frame], "depth", {"vmin": 1.0, "vmax": 80.0}),
-                (f"moving: {100 * float(st.motion[frame].mean()):.1f}% of pixels", st.motion[frame], "mask"),
-            ], ncols=3, panel_size=(4.0, 1.6)))
+        return image_grid([
+            (f"frame {frame}", st.img[frame], "rgb"),
+            ("depth", st.depth[frame], "depth", {"vmin": 1.0, "vmax": 80.0}),
+            (f"moving: {100 * float(st.motion[frame].mean()):.1f}% of pixels", st.motion[frame], "mask"),
+        ], ncols=3, panel_size=(4.0, 1.6))
 
-    frame_slider = widgets.IntSlider(value=0, min=0, max=NUM_FRAMES - 1, description="frame")
-    frame_slider.observe(lambda change: show_frame(change["new"]), names="value")
-    show_frame(0)
-    display(widgets.VBox([frame_slider, frame_out]))
-    frame_slider.value = NUM_FRAMES - 1  # what a drag does: the callback redraws the panels
+    scrubber = figure_app(show_frame, frame=widgets.IntSlider(value=0, min=0, max=NUM_FRAMES - 1, description="frame"))
+    display(scrubber)
+    scrubber.controls["frame"].value = NUM_FRAMES - 1  # what a drag does: the callback redraws the panels
     """),
     md(r"""
     ## `T_a_b`: subscripts cancel
