@@ -22,7 +22,9 @@ ERROR_NAMES = ("abs_rel", "sq_rel", "rmse", "rmse_log", "log10", "a1", "a2", "a3
 @dataclass(frozen=True)
 class Evaluation:
     """errors: mean depth errors; scale_median / scale_std: the per-frame median-scaling
-    ratios' median and std(ratio / median) (0 = perfectly scale-consistent depth)."""
+    ratios' median and std(ratio / median) (0 = perfectly scale-consistent depth);
+    flat_abs_rel: the AbsRel a constant depth map scores under the same protocol (median
+    scaling turns it into each frame's GT median) — a model that learned depth beats it."""
     scene: str
     frames: int
     seed: int
@@ -30,10 +32,17 @@ class Evaluation:
     scale_median: float
     scale_std: float
     consistency: dict
+    flat_abs_rel: float = float("nan")
+
+    @property
+    def beats_flat(self) -> bool:
+        """True when the depth errors are below those of a constant depth map."""
+        return self.errors["abs_rel"] < self.flat_abs_rel
 
     def to_dict(self) -> dict:
         return {"scene": self.scene, "frames": self.frames, "seed": self.seed, **self.errors,
-                "scale_median": self.scale_median, "scale_std": self.scale_std, **self.consistency}
+                "scale_median": self.scale_median, "scale_std": self.scale_std, **self.consistency,
+                "flat_abs_rel": self.flat_abs_rel}
 
 
 @torch.no_grad()
@@ -78,7 +87,8 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
     gt = torch.from_numpy(seq.depths)[:, None]
     dataset = METRIC_DATASET[scene]
     err = depth_errors(gt, pred, dataset=dataset, protocol="paper")
+    flat = depth_errors(gt, torch.ones_like(pred), dataset=dataset, protocol="paper")
     sc = scale_consistency(gt, pred, dataset=dataset, protocol="paper")
     consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K))
     return Evaluation(scene, frames, seed, {k: float(getattr(err, k)) for k in ERROR_NAMES},
-                      float(sc.median), float(sc.std_normalised), consistency)
+                      float(sc.median), float(sc.std_normalised), consistency, float(flat.abs_rel))

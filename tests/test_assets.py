@@ -28,3 +28,5 @@ def test_checkpoint_reproduces_its_recorded_metrics(path):
     assert cfg.loss.use_self_mask == ("--no-self-mask" not in record["command"])
     ev = evaluate_checkpoint(path, frames=record["evaluation"]["frames"], seed=record["evaluation"]["seed"])
     assert abs(ev.errors["abs_rel"] - record["metrics"]["abs_rel"]) <= 1e-4
+    if path.stem.startswith("corridor"):  # the room checkpoints have not learned depth (see the README)
+        assert ev.beats_flat, f"{path.stem}: AbsRel {ev.errors['abs_rel']:.4f} vs a flat map's {ev.flat_abs_rel:.4f}"

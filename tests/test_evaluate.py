@@ -29,3 +29,34 @@ def test_consistent_depth_registers_and_scaled_depth_does_not():
     assert good["fitness"] > 0.9 and good["inlier_rmse_rel"] < 0.015
     assert bad["fitness"] < 0.5 * good["fitness"]
     assert good["num_correspondences"] > bad["num_correspondences"]
+
+
+class ConstantDepth(torch.nn.Module):
+    """Stands in for DepthNet: the same depth everywhere (an untrained or collapsed network)."""
+
+    def __init__(self, value=3.0):
+        super().__init__()
+        self.value = torch.nn.Parameter(torch.tensor(value))
+
+    def forward(self, x):
+        return self.value.expand(x.shape[0], 1, *x.shape[-2:])
+
+
+class ZeroPose(torch.nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.anchor = torch.nn.Parameter(torch.zeros(1))
+
+    def forward(self, img_tgt, img_src):
+        return torch.zeros(img_tgt.shape[0], 6)
+
+
+def test_a_constant_depth_map_scores_exactly_the_flat_baseline():
+    from types import SimpleNamespace
+
+    from scdepth_mini.evaluate import evaluate_networks
+    cfg = SimpleNamespace(height=64, width=96, num_moving=1, scene="room")
+    ev = evaluate_networks(ConstantDepth(), ZeroPose(), cfg, frames=4, seed=1000)
+    # median scaling maps any constant onto each frame's GT median: the same errors as the baseline
+    assert abs(ev.errors["abs_rel"] - ev.flat_abs_rel) < 1e-6 and not ev.beats_flat
+    assert 0 < ev.flat_abs_rel < 1 and ev.to_dict()["flat_abs_rel"] == ev.flat_abs_rel

@@ -127,6 +127,9 @@ def _eval(args: argparse.Namespace) -> int:
     for k, v in ev.to_dict().items():
         if isinstance(v, float):
             print(f"  {k:<13}{v:8.4f}")
+    if not ev.beats_flat:
+        print(f"  warning: AbsRel {ev.errors['abs_rel']:.4f} is not below a constant depth map's "
+              f"{ev.flat_abs_rel:.4f}: this model has not learned depth on {ev.scene}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(ev.to_dict(), f, indent=1)
