@@ -182,7 +182,7 @@ pieces = [VideoFrames(video.images[a:b], video.K, f"{video.name}[{a}:{b}]", vide
 data = SnippetDataset(pieces, offset=1, augment=True, seed=0)
 print(f"moving runs: {[p.name for p in pieces]} -> {len(data)} snippets")
 
-cfg = TrainConfig.preset("cpu-tiny", height=128, width=160, steps=2 if FAST else 400, batch_size=1 if FAST else 4,
+cfg = TrainConfig.preset("cpu-tiny", height=128, width=160, steps=2 if FAST else 200, batch_size=1 if FAST else 2,
                          lr=5e-4, seed=0)
 device = torch.device("cpu")
 depth_net, pose_net = build_networks(cfg, device)
@@ -216,8 +216,10 @@ sample = moving[:: max(1, len(moving) // 12)]
 pred = predict_depths(depth_net, images_to_tensor(video.images[sample]))
 gt = torch.from_numpy(truth.depths[sample])[:, None]
 err = depth_errors(gt, pred, "nyu", "paper")
-print(f"own model after {cfg.steps} steps, {len(sample)} frames of its own clip: AbsRel {err.abs_rel:.3f}, δ1 {err.a1:.3f}"
-      + ("  (fast mode: two steps; in a small room even a nearly flat depth map scores like this once median-scaled)" if FAST else ""))
+flat = depth_errors(gt, torch.ones_like(pred), "nyu", "paper")   # the bar: a constant depth map, median-scaled
+print(f"own model after {cfg.steps} steps, {len(sample)} frames of its own clip: AbsRel {err.abs_rel:.3f}, δ1 {err.a1:.3f}; "
+      f"a constant depth map scores AbsRel {flat.abs_rel:.3f} — "
+      + ("the model beats it" if err.abs_rel < flat.abs_rel else "the model does NOT beat it: no depth learned yet"))
 i = len(sample) // 2
 display(image_grid([("frame", video.images[sample[i]], "rgb"), ("GT depth", truth.depths[sample[i]], "depth"),
                     ("prediction (own model)", pred[i, 0].numpy(), "depth")], ncols=3, panel_size=(3.2, 2.4)))
