@@ -170,28 +170,25 @@ CELLS = [
     at the truth (the *contrast* the optimiser sees).
     """),
     code(r"""
-    from scdepth_mini.viz.widgets import figure_png   # a Figure as PNG bytes for an ipywidgets.Image
+    from scdepth_mini.viz.widgets import Explorer   # controls -> compute -> figure + label, redrawn on change
 
     gt_maps = {}
-    def photo_view(ssim_weight=0.85, depth_scale=1.0):
+    def photo_view(ssim_weight, depth_scale):   # -> (error map on valid pixels, loss, loss at the GT depth)
         w = sm.inverse_warp(img_src, depth_tgt * depth_scale, T_src_tgt, K)
         m = sm.photometric_map(img_tgt, w.img, ssim_weight=ssim_weight)
         if ssim_weight not in gt_maps:
             gt_maps[ssim_weight] = float(sm.masked_mean(sm.photometric_map(img_tgt, warp.img, ssim_weight=ssim_weight), warp.valid))
-        value, at_gt = float(sm.masked_mean(m, w.valid)), gt_maps[ssim_weight]
-        label.value = f"photometric loss <b>{value:.4f}</b> (at the GT depth {at_gt:.4f}: ratio {value / at_gt:.1f}×)"
-        picture.value = figure_png(image_grid([("photometric map", m * w.valid, "error", {"vmax": 0.5})],
-                                              ncols=1, panel_size=(8.0, 2.4), dpi=80))
+        return m * w.valid, float(sm.masked_mean(m, w.valid)), gt_maps[ssim_weight]
 
-    ssim_slider = widgets.FloatSlider(0.85, min=0.0, max=1.0, step=0.05, description="SSIM weight", continuous_update=False)
-    scale_slider = widgets.FloatSlider(1.0, min=0.5, max=2.0, step=0.05, description="depth ×", continuous_update=False)
-    label, picture = widgets.HTML(), widgets.Image(format="png")
-    for s_ in (ssim_slider, scale_slider):
-        s_.observe(lambda _change: photo_view(ssim_slider.value, scale_slider.value), names="value")
-    photo_view()
-    display(widgets.VBox([widgets.HBox([ssim_slider, scale_slider]), label, picture]))
-    scale_slider.value = 1.3      # a depth 30% too far: what a drag does (the callback recomputes)
-    print(label.value)
+    photo_app = Explorer(
+        "", dict(ssim_weight=widgets.FloatSlider(0.85, min=0.0, max=1.0, step=0.05, description="SSIM weight", continuous_update=False),
+                 depth_scale=widgets.FloatSlider(1.0, min=0.5, max=2.0, step=0.05, description="depth ×", continuous_update=False)),
+        photo_view,
+        lambda r, _v: image_grid([("photometric map", r[0], "error", {"vmax": 0.5})], ncols=1, panel_size=(8.0, 2.4), dpi=80),
+        lambda r, _v: f"photometric loss <b>{r[1]:.4f}</b> (at the GT depth {r[2]:.4f}: ratio {r[1] / r[2]:.1f}×)")
+    display(photo_app)
+    photo_app.controls["depth_scale"].value = 1.3      # a depth 30% too far: what a drag does (the callback recomputes)
+    print(photo_app.label.value)
     """),
     md(r"""
     ## Edge-aware smoothness

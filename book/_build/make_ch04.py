@@ -173,25 +173,27 @@ CELLS = [
     registration, and how does that compare with what $L_G$ reports?
     """),
     code(r"""
-    from scdepth_mini.viz.widgets import figure_png   # a Figure as PNG bytes for an ipywidgets.Image
+    from scdepth_mini.viz.widgets import Explorer   # controls -> compute -> figure + label, redrawn on change
 
-    def consistency_view(scale=1.0, threshold_cm=5.0):
+    def consistency_view(scale, threshold_cm):   # -> (pair terms, registration result)
         p = sm.pair_terms(img_tgt, img_src, depth_tgt, depth_src * scale, T_src_tgt, K, cfg_on)
-        reg = depth_consistency(depth_tgt, depth_src * scale, K, T_tgt_src, threshold_cm / 100, stride=STRIDE)
-        label.value = (f"source depth × {scale:.2f}: L_G <b>{float(p.geometry):.4f}</b> &nbsp; "
-                       f"fitness @ {threshold_cm:.0f} cm <b>{reg.fitness:.3f}</b> (inlier RMSE {100 * reg.inlier_rmse:.1f} cm)")
-        picture.value = figure_png(image_grid([("D_diff on valid pixels", p.diff_depth * p.warp.valid, "error", {"vmax": 0.2})],
-                                              ncols=1, panel_size=(5.0, 3.2), dpi=80))
+        return p, depth_consistency(depth_tgt, depth_src * scale, K, T_tgt_src, threshold_cm / 100, stride=STRIDE)
 
-    scale_slider = widgets.FloatSlider(1.0, min=0.8, max=1.25, step=0.01, description="src depth ×", continuous_update=False)
-    thr_slider = widgets.FloatSlider(5.0, min=1.0, max=30.0, step=1.0, description="thr (cm)", continuous_update=False)
-    label, picture = widgets.HTML(), widgets.Image(format="png")
-    for s_ in (scale_slider, thr_slider):
-        s_.observe(lambda _change: consistency_view(scale_slider.value, thr_slider.value), names="value")
-    consistency_view()
-    display(widgets.VBox([widgets.HBox([scale_slider, thr_slider]), label, picture]))
-    scale_slider.value = 1.05     # what a drag does (the callback recomputes)
-    print(label.value)
+    def describe(r, v):
+        p, reg = r
+        return (f"source depth × {v['scale']:.2f}: L_G <b>{float(p.geometry):.4f}</b> &nbsp; fitness @ "
+                f"{v['threshold_cm']:.0f} cm <b>{reg.fitness:.3f}</b> (inlier RMSE {100 * reg.inlier_rmse:.1f} cm)")
+
+    consistency_app = Explorer(
+        "", dict(scale=widgets.FloatSlider(1.0, min=0.8, max=1.25, step=0.01, description="src depth ×", continuous_update=False),
+                 threshold_cm=widgets.FloatSlider(5.0, min=1.0, max=30.0, step=1.0, description="thr (cm)", continuous_update=False)),
+        consistency_view,
+        lambda r, _v: image_grid([("D_diff on valid pixels", r[0].diff_depth * r[0].warp.valid, "error", {"vmax": 0.2})],
+                                 ncols=1, panel_size=(5.0, 3.2), dpi=80),
+        describe)
+    display(consistency_app)
+    consistency_app.controls["scale"].value = 1.05     # what a drag does (the callback recomputes)
+    print(consistency_app.label.value)
     """),
     md(r"""
     ## The self-mask keeps its gradient
