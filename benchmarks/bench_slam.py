@@ -24,7 +24,9 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence  # noqa: E402
 from scdepth_mini.demo_model import shipped_checkpoint  # noqa: E402
 from scdepth_mini.metrics.trajectory import umeyama_alignment  # noqa: E402
-from scdepth_mini.pseudo_rgbd import run_scene, tracker_config, trajectory_metrics  # noqa: E402
+from scdepth_mini.pseudo_rgbd import network_video, run_scene, tracker_config, trajectory_metrics  # noqa: E402
+from scdepth_mini.slam import run_slam  # noqa: E402
+from scdepth_mini.train import load_checkpoint  # noqa: E402
 from scdepth_mini.slam.mono_vo import tracked_ate  # noqa: E402
 from bench_fusion import fusion_accuracy  # noqa: E402
 from figures import write_figures  # noqa: E402
@@ -97,16 +99,21 @@ def measure(scene: str, frames: int) -> dict:
 def other_seeds(scene: str, size, seeds=(1001, 1002, 1003), frames: int = 150) -> dict:
     """PoseNet-alone / SLAM ATE ratios (full checkpoint, both priors) on shorter held-out videos
     of other seeds: how much the one 300-frame figure depends on its sequence."""
+    depth_net, pose_net, cfg = load_checkpoint(shipped_checkpoint(scene, "full"))
+    ratios: dict = {"motion": [], "posenet": []}
+    for seed in seeds:  # one render and one network pass per seed, both priors on them
+        seq = render_sequence(scene, frames, *size, seed=seed)
+        net = network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width))
+        gt = np.linalg.inv(seq.T_w_c[0]) @ seq.T_w_c
+        alone = trajectory_metrics(gt, net.T_w_c)["ate_sim3_pct"]
+        for init, prior in (("motion", None), ("posenet", net.rel_poses)):
+            r = run_slam(seq.images, net.depths, seq.K, prior, config=tracker_config("model"))
+            ratios[init].append(alone / trajectory_metrics(gt, r.T_w_c)["ate_sim3_pct"])
     out = {}
-    for init in ("motion", "posenet"):
-        ratios = []
-        for seed in seeds:
-            run = run_scene(scene, "model", init, seq=render_sequence(scene, frames, *size, seed=seed))
-            gt = np.linalg.inv(run.seq.T_w_c[0]) @ run.seq.T_w_c
-            ratios.append(trajectory_metrics(gt, run.posenet_T_w_c)["ate_sim3_pct"] / run.metrics["ate_sim3_pct"])
-        out[f"full_{init}_seeds_posenet_over_slam_min"] = float(min(ratios))
-        out[f"full_{init}_seeds_posenet_over_slam_median"] = float(np.median(ratios))
-        print(f"  seeds {seeds} x {frames} frames, {init}: PoseNet/SLAM ratios {np.round(ratios, 2).tolist()}", flush=True)
+    for init, values in ratios.items():
+        out[f"full_{init}_seeds_posenet_over_slam_min"] = float(min(values))
+        out[f"full_{init}_seeds_posenet_over_slam_median"] = float(np.median(values))
+        print(f"  seeds {seeds} x {frames} frames, {init}: PoseNet/SLAM ratios {np.round(values, 2).tolist()}", flush=True)
     return out
 
 
