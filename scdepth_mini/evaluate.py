@@ -11,10 +11,9 @@ from dataclasses import dataclass
 
 import torch
 
-from scdepth_mini.data import METRIC_DATASET, images_to_tensor, normalize, render_sequence
-from scdepth_mini.geometry import pose_vec_to_mat
+from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence, video_rotations
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
-from scdepth_mini.train import load_checkpoint, predict_depths
+from scdepth_mini.train import load_checkpoint, predict_depths, predict_relative_poses
 
 ERROR_NAMES = ("abs_rel", "sq_rel", "rmse", "rmse_log", "log10", "a1", "a2", "a3")
 
@@ -47,22 +46,22 @@ class Evaluation:
 
 @torch.no_grad()
 def video_consistency(pred: torch.Tensor, pose_net, images: torch.Tensor, K: torch.Tensor,
-                      rel_threshold: float = 0.02, stride: int = 2) -> dict:
+                      rel_threshold: float = 0.02, stride: int = 2, rotations=None) -> dict:
     """Mean registration fitness / inlier RMSE / #correspondences over adjacent pairs.
 
     pred (N,1,H,W) predicted depth, images (N,3,H,W) in [0,1], K (3,3). Frame j = i+1 is
-    mapped into frame i with PoseNet's T_i_j = PoseNet(img_j, img_i) (target j, source i);
-    the inlier threshold is ``rel_threshold`` × the pair's median predicted depth, so the
-    figure does not depend on the network's arbitrary depth scale (the RMSE is reported
-    relative to that median too).
+    mapped into frame i with PoseNet's T_i_j = PoseNet(img_j, img_i) (target j, source i;
+    for a model trained on rectified pairs, ``rotations`` R_i_j (N,3,3) as in
+    ``train.predict_relative_poses``); the inlier threshold is ``rel_threshold`` × the pair's
+    median predicted depth, so the figure does not depend on the network's arbitrary depth
+    scale (the RMSE is reported relative to that median too).
     """
-    device = next(pose_net.parameters()).device
+    K_np = K.double().numpy() if torch.is_tensor(K) else K
+    rel = predict_relative_poses(pose_net, images, rotations, K_np, batch_size=8)
     fit, rmse, corr = [], [], []
     for i in range(len(pred) - 1):
-        T = pose_vec_to_mat(pose_net(normalize(images[i + 1:i + 2].to(device)),
-                                     normalize(images[i:i + 1].to(device))).double().cpu())[0]
         med = float(pred[i:i + 2].median())
-        r = depth_consistency(pred[i, 0], pred[i + 1, 0], K, T, rel_threshold * med, stride)
+        r = depth_consistency(pred[i, 0], pred[i + 1, 0], K, torch.from_numpy(rel[i + 1]), rel_threshold * med, stride)
         fit.append(r.fitness), rmse.append(r.inlier_rmse / med), corr.append(r.num_correspondences)
     n = max(len(fit), 1)
     return {"fitness": sum(fit) / n, "inlier_rmse_rel": sum(rmse) / n, "num_correspondences": sum(corr) / n}
@@ -89,6 +88,7 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
     err = depth_errors(gt, pred, dataset=dataset, protocol="paper")
     flat = depth_errors(gt, torch.ones_like(pred), dataset=dataset, protocol="paper")
     sc = scale_consistency(gt, pred, dataset=dataset, protocol="paper")
-    consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K))
+    rotations = video_rotations(seq.images, seq.K, "orb") if cfg.rectify else None  # never GT at inference
+    consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K), rotations=rotations)
     return Evaluation(scene, frames, seed, {k: float(getattr(err, k)) for k in ERROR_NAMES},
                       float(sc.median), float(sc.std_normalised), consistency, float(flat.abs_rel))

@@ -55,7 +55,7 @@ def test_a_constant_depth_map_scores_exactly_the_flat_baseline():
     from types import SimpleNamespace
 
     from scdepth_mini.evaluate import evaluate_networks
-    cfg = SimpleNamespace(height=64, width=96, num_moving=1, scene="room")
+    cfg = SimpleNamespace(height=64, width=96, num_moving=1, scene="room", rectify=None)
     ev = evaluate_networks(ConstantDepth(), ZeroPose(), cfg, frames=4, seed=1000)
     # median scaling maps any constant onto each frame's GT median: the same errors as the baseline
     assert abs(ev.errors["abs_rel"] - ev.flat_abs_rel) < 1e-6 and not ev.beats_flat

@@ -6,8 +6,10 @@ import torch
 from scdepth_mini import geometry
 from scdepth_mini.data import render_sequence
 from scdepth_mini.data.snippets import SnippetDataset
-from scdepth_mini.data.rectify import (derotate, derotate_valid, derotated_poses,
-                                       estimate_rotation, rectified_sources, rotation_homography)
+from scdepth_mini.data import images_to_tensor
+from scdepth_mini.data.rectify import (derotate, derotate_valid, derotated_poses, estimate_rotation,
+                                       rectified_sources, rotation_homography, video_rotations)
+from scdepth_mini.train import predict_relative_poses
 from scdepth_mini.warp import inverse_warp
 
 
@@ -121,3 +123,52 @@ class TestPosesAndDataset:
             SnippetDataset(NoPoses(), rectify="gt")
         with pytest.raises(ValueError, match="rotation"):
             rectified_sources(room, 3, (2,), rotation="sift")
+
+
+class TestVideoRotations:
+    def test_gt_is_each_consecutive_pair(self, room):
+        R = video_rotations(room.images, room.K, "gt", room.T_w_c)
+        assert R.shape == (8, 3, 3) and np.array_equal(R[0], np.eye(3))
+        for i in range(1, 8):
+            np.testing.assert_allclose(R[i], rel(room, i, i - 1)[:3, :3], atol=1e-12)
+
+    def test_orb_is_close_to_gt(self, room):
+        R_orb = video_rotations(room.images[:4], room.K, "orb")
+        R_gt = video_rotations(room.images[:4], room.K, "gt", room.T_w_c[:4])
+        assert max(angle_deg(a @ b.T) for a, b in zip(R_orb, R_gt)) < 1.5  # same bound as the pairs above
+
+    def test_bad_arguments(self, room):
+        with pytest.raises(ValueError, match="rotation: expected"):
+            video_rotations(room.images, room.K, "sift")
+        with pytest.raises(ValueError, match="T_w_c"):
+            video_rotations(room.images, room.K, "gt")
+
+
+class ZeroPose(torch.nn.Module):
+    """A PoseNet stand-in that sees no motion: pose vector 0 (T = I) whatever the images."""
+    def __init__(self):
+        super().__init__()
+        self.seen = []
+        self.w = torch.nn.Parameter(torch.zeros(1))
+
+    def forward(self, tgt, src):
+        self.seen.append(src.clone())
+        return torch.zeros(len(tgt), 6) * self.w
+
+
+class TestPredictRelativePoses:
+    def test_rotations_are_put_back(self, room):
+        # a network that sees no motion in the derotated pairs: the poses are exactly [R | 0]
+        R = video_rotations(room.images, room.K, "gt", room.T_w_c)
+        rel = predict_relative_poses(ZeroPose(), images_to_tensor(room.images), R, room.K, batch_size=3)
+        assert rel.shape == (8, 4, 4) and np.array_equal(rel[0], np.eye(4))
+        np.testing.assert_allclose(rel[1:, :3, :3], R[1:], atol=1e-12)
+        np.testing.assert_allclose(rel[1:, :3, 3], 0.0, atol=1e-12)
+
+    def test_sources_are_derotated_before_the_network(self, room):
+        R = video_rotations(room.images, room.K, "gt", room.T_w_c)
+        net = ZeroPose()
+        predict_relative_poses(net, images_to_tensor(room.images), R, room.K, batch_size=16)
+        src = net.seen[0]  # normalised (x - 0.45) / 0.225, sources of targets 1..7
+        expect = derotate(room.images[2].astype(np.float32) / 255, room.K, R[3])  # source of target 3
+        np.testing.assert_allclose(src[2].permute(1, 2, 0).numpy() * 0.225 + 0.45, expect, atol=1e-5)

@@ -64,6 +64,7 @@ def _add_train(sub) -> None:
     p.add_argument("--num-scales", type=int, help="ablation: multi-scale loss (1-4)")
     p.add_argument("--rectify", choices=("orb", "gt"), help="weak rectification of the sources (Table 4 WR)")
     p.add_argument("--train-sequences", type=int, help="training videos (scene layouts), frames split over them")
+    p.add_argument("--offset", type=int, help="sources at t ± offset frames (more baseline for slow cameras)")
     p.set_defaults(func=_train)
 
 
@@ -81,7 +82,8 @@ def _train_config(args: argparse.Namespace):
     from scdepth_mini.train import TrainConfig
     over = {k: v for k, v in dict(scene=args.scene, steps=args.steps, batch_size=args.batch_size, lr=args.lr,
                                   encoder=args.encoder, seed=args.seed, device=args.device,
-                                  rectify=args.rectify, train_sequences=args.train_sequences).items()
+                                  rectify=args.rectify, train_sequences=args.train_sequences,
+                                  offset=args.offset).items()
             if v is not None}
     if args.size:
         over["height"], over["width"] = args.size

@@ -142,10 +142,33 @@ def rectified_sources(seq, t: int, sources, rotation: str = "orb") -> tuple[np.n
     if rotation == "gt" and T_w_c is None:
         raise ValueError("rotation: 'gt' needs seq.T_w_c (ground-truth poses); this sequence has none, use 'orb'")
     K = np.asarray(seq.K, dtype=np.float64)
-    Rs = [_gt_rotation(np.asarray(T_w_c, dtype=np.float64), t, s) if rotation == "gt"
-          else estimate_rotation(seq.images[t], seq.images[s], K).R for s in sources]
+    Rs = [_pair_rotation(seq.images, K, T_w_c, t, s, rotation) for s in sources]
     imgs = np.stack([derotate(seq.images[s], K, R) for s, R in zip(sources, Rs)])
     return imgs, np.stack(Rs)
+
+
+def video_rotations(images: np.ndarray, K, rotation: str = "orb", T_w_c=None) -> np.ndarray:
+    """R_{i−1}_i (N,3,3) float64 of every consecutive pair (target i, source i − 1); entry 0 = I.
+
+    What a model trained on weakly rectified pairs needs at inference (see
+    ``train.predict_relative_poses``). images (N,H,W,3) uint8, K (3,3) at their size;
+    rotation "orb" (estimate_rotation, identity where it fails) or "gt" (needs T_w_c (N,4,4)).
+    """
+    if rotation not in ROTATION_SOURCES:
+        raise ValueError(f"rotation: expected one of {list(ROTATION_SOURCES)}, got {rotation!r}")
+    if rotation == "gt" and T_w_c is None:
+        raise ValueError("rotation: 'gt' needs T_w_c (ground-truth poses); use 'orb'")
+    K = np.asarray(K, dtype=np.float64)
+    out = np.tile(np.eye(3), (len(images), 1, 1))
+    for i in range(1, len(images)):
+        out[i] = _pair_rotation(images, K, T_w_c, i, i - 1, rotation)
+    return out
+
+
+def _pair_rotation(images, K, T_w_c, t: int, s: int, rotation: str) -> np.ndarray:
+    if rotation == "gt":
+        return _gt_rotation(np.asarray(T_w_c, dtype=np.float64), t, s)
+    return estimate_rotation(images[t], images[s], K).R
 
 
 def derotated_poses(T_src_tgt: torch.Tensor, R_src_tgt: torch.Tensor) -> torch.Tensor:
