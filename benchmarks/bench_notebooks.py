@@ -74,13 +74,8 @@ def main(argv: "list[str] | None" = None) -> int:
 def merged_with_previous(figures: dict) -> dict:
     """The previous outputs/bench/notebooks.json's per-notebook figures updated with ``figures``
     (totals are recomputed by the caller)."""
-    import json
-
-    from figures import BENCH_DIR
-    path = BENCH_DIR / "notebooks.json"
-    old = json.loads(path.read_text()) if path.is_file() else {}
-    old.pop("_meta", None)
-    keep = {k: v for k, v in old.items() if not k.startswith("total_")}
+    from figures import previous_figures
+    keep = {k: v for k, v in previous_figures("notebooks").items() if not k.startswith("total_")}
     return dict(sorted({**keep, **figures}.items()))
 
 

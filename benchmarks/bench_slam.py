@@ -2,7 +2,8 @@
 checkpoints) with the motion model or PoseNet as the prior, PoseNet alone, the monocular
 baseline, ORB 2000 vs 8000, throughput per stage, and TSDF with learned depth + SLAM poses.
 
-Run from the repository root: ``python benchmarks/bench_slam.py [--frames 300]``.
+Run from the repository root: ``python benchmarks/bench_slam.py [--frames 300] [--scenes room]``
+(a subset of scenes replaces only their figures in the last outputs/bench/slam.json).
 Held-out sequences (seed 1000), corridor 128×416 and room 128×160, plus the PoseNet/SLAM
 ratio on 150-frame videos of seeds 1001-1003. Learned depth runs with the depth-edge filter
 (pseudo_rgbd.MODEL_DEPTH_EDGE_RATIO) and, for the full checkpoint, also without it. ATE is
@@ -24,12 +25,12 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence  # noqa: E402
 from scdepth_mini.demo_model import shipped_checkpoint  # noqa: E402
 from scdepth_mini.metrics.trajectory import umeyama_alignment  # noqa: E402
-from scdepth_mini.pseudo_rgbd import network_video, run_scene, tracker_config, trajectory_metrics  # noqa: E402
+from scdepth_mini.pseudo_rgbd import inference_rectify, network_video, run_scene, tracker_config, trajectory_metrics  # noqa: E402
 from scdepth_mini.slam import run_slam  # noqa: E402
 from scdepth_mini.train import load_checkpoint  # noqa: E402
 from scdepth_mini.slam.mono_vo import tracked_ate  # noqa: E402
 from bench_fusion import fusion_accuracy  # noqa: E402
-from figures import write_figures  # noqa: E402
+from figures import previous_figures, write_figures  # noqa: E402
 
 VOXEL = {"corridor": (0.2, 15.0), "room": (0.03, None)}  # (voxel m, max depth m), as bench_fusion
 
@@ -103,7 +104,7 @@ def other_seeds(scene: str, size, seeds=(1001, 1002, 1003), frames: int = 150) -
     ratios: dict = {"motion": [], "posenet": []}
     for seed in seeds:  # one render and one network pass per seed, both priors on them
         seq = render_sequence(scene, frames, *size, seed=seed)
-        net = network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width))
+        net = network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width), **inference_rectify(cfg, seq.K))
         gt = np.linalg.inv(seq.T_w_c[0]) @ seq.T_w_c
         alone = trajectory_metrics(gt, net.T_w_c)["ate_sim3_pct"]
         for init, prior in (("motion", None), ("posenet", net.rel_poses)):
@@ -121,9 +122,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--scenes", default="corridor,room",
+                        help="comma-separated; a subset replaces those scenes' figures in the last record")
     args = parser.parse_args()
-    results = {}
-    for scene in ("corridor", "room"):
+    scenes = [s for s in args.scenes.split(",") if s]
+    unknown = sorted(set(scenes) - {"corridor", "room"})
+    if unknown or not scenes:
+        parser.error(f"--scenes: expected corridor and/or room, got {args.scenes!r}")
+    results = {k: v for k, v in previous_figures("slam").items() if not k.startswith(tuple(f"{s}_" for s in scenes))}
+    for scene in scenes:
         results.update(measure(scene, args.frames))
     meta = {"title": "Pseudo-RGBD SLAM (300 held-out frames, seed 1000)",
             "units": {k: "%" for k in results if k.endswith("_pct")} | {k: "fps" for k in results if k.endswith("fps")},

@@ -14,3 +14,12 @@ def write_figures(name: str, figures: dict, out: "Path | None" = None) -> Path:
     out.write_text(json.dumps(figures, indent=1) + "\n")
     print(f"wrote {out}")
     return out
+
+
+def previous_figures(name: str) -> dict:
+    """The figures of the last outputs/bench/<name>.json (without "_meta"; {} if none): what a
+    partial re-run (one scene, some chapters) merges its new figures into."""
+    path = BENCH_DIR / f"{name}.json"
+    old = json.loads(path.read_text()) if path.is_file() else {}
+    old.pop("_meta", None)
+    return old

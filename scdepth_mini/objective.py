@@ -103,22 +103,27 @@ class LossTerms:
 
 def pair_terms(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Tensor,
                depth_src: torch.Tensor, T_src_tgt: torch.Tensor, K: torch.Tensor,
-               cfg: LossConfig = LossConfig()) -> PairTerms:
+               cfg: LossConfig = LossConfig(), content_tgt: "torch.Tensor | None" = None,
+               content_src: "torch.Tensor | None" = None) -> PairTerms:
     """Loss terms of one directed pair: reconstruct ``img_tgt`` from ``img_src``.
 
     img_tgt, img_src: (B,3,H,W) (normalised as the networks see them, in the release);
     depth_tgt, depth_src: (B,1,H,W) > 0; T_src_tgt: (B,4,4)/(B,3,4)/(B,6) target → source;
-    K: (B,3,3) or (3,3). Returns :class:`PairTerms`.
+    K: (B,3,3) or (3,3). content_tgt, content_src: optional (B,1,H,W), 1 where the image
+    holds picture content and 0 where it does not (the black border of a derotated source,
+    data.rectify): target pixels without content, or whose projection lands on none in the
+    source, leave the valid mask. Returns :class:`PairTerms`.
     """
     validate.tensor("img_tgt", img_tgt, ("B", "C", "H", "W"))
     validate.tensor("img_src", img_src, tuple(img_tgt.shape))
     validate.same_kind("img_tgt", img_tgt, img_src=img_src)
     w = warp.inverse_warp(img_src, depth_tgt, T_src_tgt, K, depth_src, cfg.padding_mode, cfg.profile)
     diff_depth = losses.depth_inconsistency(w.depth_computed, w.depth_sampled)
-    mask, a_mask = w.valid, None
+    valid = _with_content(w, content_tgt, content_src, cfg)
+    mask, a_mask = valid, None
     if cfg.use_auto_mask:
         a_mask = masks.auto_mask(img_tgt, img_src, w.img)
-        mask = a_mask * w.valid
+        mask = a_mask * valid
     structure = cfg.structure if cfg.use_ssim else None
     photo_map = losses.photometric_map(img_tgt, w.img, cfg.ssim_weight, structure)
     self_mask = masks.self_discovered_mask(diff_depth) if cfg.use_self_mask else torch.ones_like(diff_depth)
@@ -127,6 +132,19 @@ def pair_terms(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Te
     photo = losses.masked_mean(photo_map, mask, cfg.min_count)
     geometry_term = losses.masked_mean(diff_depth, mask, cfg.min_count)
     return PairTerms(photo, geometry_term, photo_map, mask, diff_depth, self_mask, w, a_mask)
+
+
+def _with_content(w: WarpResult, content_tgt, content_src, cfg: LossConfig) -> torch.Tensor:
+    """The warp's valid mask (B,1,H,W) without the target pixels that have no picture content
+    or whose projection samples any source pixel without it (bilinear weight < 1)."""
+    valid = w.valid
+    if content_tgt is not None:
+        valid = valid * (content_tgt > 0.5).to(valid.dtype)
+    if content_src is not None:
+        grid, align = warp.uv_to_grid(w.uv_src, cfg.profile, cfg.padding_mode)
+        seen = warp.sample(content_src.to(valid.dtype), grid, align, "zeros")
+        valid = valid * (seen > 0.999).to(valid.dtype)
+    return valid
 
 
 def _scales(name: str, depth: Depths, size: tuple[int, int], n: int) -> list[torch.Tensor]:
@@ -144,7 +162,7 @@ def _scales(name: str, depth: Depths, size: tuple[int, int], n: int) -> list[tor
 def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_tgt: Depths,
                  depths_src: Sequence[Depths], T_src_tgt: Sequence[torch.Tensor],
                  T_tgt_src: Sequence[torch.Tensor], K: torch.Tensor,
-                 cfg: LossConfig = LossConfig()) -> LossTerms:
+                 cfg: LossConfig = LossConfig(), content_src: "Sequence[torch.Tensor] | None" = None) -> LossTerms:
     """Eq. 1 over a snippet: 2 directed pairs per source frame, summed, plus smoothness.
 
     Args:
@@ -154,6 +172,8 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
         T_src_tgt: per source, (B,4,4)/(B,3,4)/(B,6) target → source;
         T_tgt_src: per source, source → target (the release's second PoseNet pass).
         K: (B,3,3) or (3,3). cfg: :class:`LossConfig`.
+        content_src: optional, per source (B,1,H,W) 1 where it holds picture content (see
+            :func:`pair_terms`; a weakly rectified source's black border is 0).
     Smoothness uses the full-size depth of the target and of every source.
     """
     n_src = len(imgs_src)
@@ -162,6 +182,9 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
             raise ValueError(f"{name}: expected one entry per source image ({n_src}), got {len(seq)}")
     if n_src == 0:
         raise ValueError("imgs_src: expected at least one source image, got none")
+    if content_src is not None and len(content_src) != n_src:
+        raise ValueError(f"content_src: expected one entry per source image ({n_src}), got {len(content_src)}")
+    content = [None] * n_src if content_src is None else list(content_src)
     size = tuple(img_tgt.shape[-2:])
     n = cfg.num_scales
     d_tgt = _scales("depth_tgt", depth_tgt, size, n)
@@ -170,8 +193,8 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     for i, img_src in enumerate(imgs_src):
         d_src = _scales(f"depths_src[{i}]", depths_src[i], size, n)
         for dt, ds in zip(d_tgt, d_src):
-            fwd = pair_terms(img_tgt, img_src, dt, ds, T_src_tgt[i], K, cfg)
-            bwd = pair_terms(img_src, img_tgt, ds, dt, T_tgt_src[i], K, cfg)
+            fwd = pair_terms(img_tgt, img_src, dt, ds, T_src_tgt[i], K, cfg, content_src=content[i])
+            bwd = pair_terms(img_src, img_tgt, ds, dt, T_tgt_src[i], K, cfg, content_tgt=content[i])
             photo = photo + (fwd.photo + bwd.photo)
             geometry_term = geometry_term + (fwd.geometry + bwd.geometry)
             pairs += [fwd, bwd]

@@ -213,7 +213,9 @@ def train_step(model, batch, cfg: TrainConfig, optimizer, device) -> dict:
     img_tgt = normalize(batch.img_tgt.to(device))
     srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
     depth_tgt, depths_src, poses, poses_inv = model(img_tgt, srcs)
-    terms = snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), cfg.loss)
+    content = None if batch.content_src is None else [batch.content_src[:, s].to(device) for s in range(len(srcs))]
+    terms = snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), cfg.loss,
+                         content)
     optimizer.zero_grad(set_to_none=True)
     terms.total.backward()
     optimizer.step()

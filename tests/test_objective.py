@@ -187,3 +187,49 @@ def test_points_behind_the_camera_get_the_release_depth_clamp(profile):
     w = inverse_warp(torch.rand(1, 3, 4, 6), torch.full((1, 1, 4, 6), 2.0), T, K, profile=profile)
     assert torch.allclose(w.depth_computed, torch.full_like(w.depth_computed, 1e-3))
     assert w.valid.sum() == 0  # divided by 1e-3 they project far outside the image
+
+
+class TestContentMasks:
+    """A weakly rectified source's black border holds no picture: no pixel may learn from it."""
+
+    def pair(self, **content):
+        b, h, w = 1, 12, 16
+        K = torch.tensor([[10.0, 0, 7.5], [0, 10.0, 5.5], [0, 0, 1]])
+        T = torch.eye(4)[None].clone()
+        T[0, 0, 3] = 0.3  # the source camera sits 0.3 m to the left: X_src = X_tgt + 0.3
+        d = torch.full((b, 1, h, w), 3.0)  # a plane at 3 m: each target pixel lands 1 px right
+        g = torch.Generator().manual_seed(0)
+        return pair_terms(torch.rand(b, 3, h, w, generator=g), torch.rand(b, 3, h, w, generator=g), d, d, T, K,
+                          LossConfig(use_auto_mask=False), **content)
+
+    def test_source_border_drops_the_pixels_that_land_on_it(self):
+        content = torch.ones(1, 1, 12, 16)
+        content[..., :5] = 0  # source columns 0-4 are border
+        plain, masked = self.pair(), self.pair(content_src=content)
+        # target column u lands on source column u + 1: columns 0-3 land on the border, and
+        # column 4 lands exactly on 5 (bilinear weight 1 on content) stays
+        expect = plain.mask.clone()
+        expect[..., :4] = 0
+        torch.testing.assert_close(masked.mask, expect, atol=1e-6, rtol=0)
+        assert plain.mask[..., :4].sum() > 0 and masked.photo != plain.photo
+
+    def test_target_border_is_dropped_where_it_is(self):
+        content = torch.ones(1, 1, 12, 16)
+        content[..., 10:] = 0
+        masked = self.pair(content_tgt=content)
+        torch.testing.assert_close(masked.mask, self.pair().mask * content)
+
+    def test_snippet_loss_masks_both_directions_of_each_pair(self):
+        imgs, depths, poses, K = snippet(b=1, h=16, w=24)
+        content = [torch.ones(1, 1, 16, 24), torch.ones(1, 1, 16, 24)]
+        content[1][..., :6] = 0
+        cfg = LossConfig()
+        t = snippet_loss(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]], poses[:2], poses[2:], K,
+                         cfg, content)
+        fwd = pair_terms(imgs[1], imgs[2], depths[1], depths[2], poses[1], K, cfg, content_src=content[1])
+        bwd = pair_terms(imgs[2], imgs[1], depths[2], depths[1], poses[3], K, cfg, content_tgt=content[1])
+        assert torch.equal(t.pairs[2].mask, fwd.mask) and torch.equal(t.pairs[3].mask, bwd.mask)
+        assert (t.pairs[3].mask[..., :6] == 0).all()
+        with pytest.raises(ValueError, match="content_src: expected one entry per source image"):
+            snippet_loss(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]], poses[:2], poses[2:], K,
+                         cfg, content[:1])

@@ -5,7 +5,7 @@ import torch
 
 from scdepth_mini import geometry
 from scdepth_mini.data import render_sequence
-from scdepth_mini.data.snippets import SnippetDataset
+from scdepth_mini.data.snippets import SnippetDataset, collate
 from scdepth_mini.data import images_to_tensor
 from scdepth_mini.data.rectify import (derotate, derotate_valid, derotated_poses, estimate_rotation,
                                        rectified_sources, rotation_homography, video_rotations)
@@ -172,3 +172,20 @@ class TestPredictRelativePoses:
         src = net.seen[0]  # normalised (x - 0.45) / 0.225, sources of targets 1..7
         expect = derotate(room.images[2].astype(np.float32) / 255, room.K, R[3])  # source of target 3
         np.testing.assert_allclose(src[2].permute(1, 2, 0).numpy() * 0.225 + 0.45, expect, atol=1e-5)
+
+
+def test_dataset_content_masks_mark_the_derotated_border(room):
+    ds = SnippetDataset(room, offset=3, rectify="gt")
+    item = ds[0]  # target 3, sources 0 and 6
+    assert item.content_src.shape == (2, 1, 128, 160) and item.content_src.dtype == torch.float32
+    for k, s in enumerate((0, 6)):
+        R = rel(room, 3, s)[:3, :3]
+        np.testing.assert_array_equal(item.content_src[k, 0].numpy() == 1, derotate_valid(room.images[s].shape, room.K, R))
+    assert (item.content_src == 0).any() and item.content_src.mean() > 0.5
+    assert SnippetDataset(room, offset=3)[0].content_src is None  # not rectified: every pixel is picture
+    aug = SnippetDataset(room, offset=3, rectify="gt", augment=True, seed=2)[0]
+    # augmented together with the images: black (0) source pixels are border, white ones picture
+    black = aug.imgs_src.sum(1, keepdim=True) == 0
+    assert aug.content_src.shape == (2, 1, 128, 160) and not (black & (aug.content_src == 1)).any()
+    batch = collate([ds[0], ds[1]])
+    assert batch.content_src.shape == (2, 2, 1, 128, 160)

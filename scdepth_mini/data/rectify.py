@@ -13,7 +13,13 @@ there, ``I_src'(x') = I_src(K R K⁻¹ x')``, and the pair's remaining motion is
     T_src'_tgt = [Rᵀ | 0] @ T_src_tgt = [I | Rᵀ t]    (when the R used is the true one).
 
 Pixels whose ray leaves the source image come out black (0); they are inside the image
-frame, so the warp's out-of-view mask does not flag them (see ``derotate_valid``).
+frame, so the warp's out-of-view mask does not flag them. ``derotate_valid`` marks them:
+``SnippetDataset`` hands them on as ``Snippet.content_src`` and the objective drops every
+pixel that would learn from them (at offset 6 in the room, 16° turns blacken a quarter of a
+source; left in, they gave the self-discovered mask something to hide, and the runs drifted).
+
+At inference a model trained on rectified pairs needs each pair derotated the same way:
+``video_rotations`` (ORB or GT per consecutive pair) and ``train.predict_relative_poses``.
 """
 from __future__ import annotations
 

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from scdepth_mini import geometry, validate
-from scdepth_mini.data.rectify import ROTATION_SOURCES, derotated_poses, rectified_sources
+from scdepth_mini.data.rectify import ROTATION_SOURCES, derotate_valid, derotated_poses, rectified_sources
 from scdepth_mini.data.tensors import images_to_tensor
 
 MIRROR = torch.diag(torch.tensor([-1.0, 1.0, 1.0, 1.0], dtype=torch.float64))
@@ -30,7 +30,8 @@ class Snippet:
     img_tgt (3,H,W) and imgs_src (S,3,H,W) float32 in [0, 1]; K (3,3) float32 pixels;
     depth_tgt (1,H,W) ground-truth z-depth or None; T_src_tgt (S,4,4) ground-truth target →
     source poses (float32) or None; index: the target frame's index in its video; video: which
-    video of the dataset it came from.
+    video of the dataset it came from; content_src (S,1,H,W) float32, 1 where a source holds
+    picture content (0 on a weakly rectified source's black border), or None (all content).
     """
     img_tgt: torch.Tensor
     imgs_src: torch.Tensor
@@ -39,6 +40,7 @@ class Snippet:
     T_src_tgt: "torch.Tensor | None"
     index: int
     video: int = 0
+    content_src: "torch.Tensor | None" = None
 
 
 def augment(frames: np.ndarray, K: np.ndarray, rng: np.random.Generator, profile: str = "clean",
@@ -112,16 +114,28 @@ class SnippetDataset(torch.utils.data.Dataset):
         video = self.videos[v]
         srcs, R = self._sources(v, t)
         frames = np.concatenate([np.asarray(video.images[t])[None], srcs])
+        if R is not None:  # the content masks ride along as white/black frames through the augmentation
+            frames = np.concatenate([frames, self._content(v, t, srcs.shape[1:], R)])
         depths = getattr(video, "depths", None)
         depth = None if depths is None else np.asarray(depths[t], dtype=np.float32)
         K, flipped = np.asarray(video.K, dtype=np.float64), False
         if self.augment:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             frames, K, depth, flipped = augment(frames, K, rng, self.profile, depth)
-        imgs = images_to_tensor(frames)
+        n_src = len(srcs)
+        content = None if R is None else torch.from_numpy(frames[1 + n_src:, None, :, :, 0] == 255).float()
+        imgs = images_to_tensor(frames[:1 + n_src])
         return Snippet(imgs[0], imgs[1:], torch.from_numpy(K).float(),
                        None if depth is None else torch.from_numpy(np.ascontiguousarray(depth))[None],
-                       self._poses(video, t, flipped, R), t, v)
+                       self._poses(video, t, flipped, R), t, v, content)
+
+    def _content(self, v: int, t: int, shape, R: np.ndarray) -> np.ndarray:
+        """(S,H,W,3) uint8: 255 where each derotated source saw its image, else 0."""
+        if ("content", v, t) not in self._rectified:
+            K = np.asarray(self.videos[v].K, dtype=np.float64)
+            masks = [derotate_valid(shape, K, r) for r in R]
+            self._rectified["content", v, t] = np.stack([np.repeat(m[..., None], 3, -1) for m in masks]).astype(np.uint8) * 255
+        return self._rectified["content", v, t]
 
     def _sources(self, v: int, t: int) -> tuple[np.ndarray, "np.ndarray | None"]:
         """Source frames (2,H,W,3) uint8 of target t of video v, derotated when rectifying, and the R used."""
@@ -151,4 +165,5 @@ def collate(items: list[Snippet]) -> Snippet:
         values = [getattr(s, name) for s in items]
         return None if any(v is None for v in values) else torch.stack(values)
     return Snippet(stack("img_tgt"), stack("imgs_src"), stack("K"), stack("depth_tgt"),
-                   stack("T_src_tgt"), torch.tensor([s.index for s in items]), torch.tensor([s.video for s in items]))
+                   stack("T_src_tgt"), torch.tensor([s.index for s in items]), torch.tensor([s.video for s in items]),
+                   stack("content_src"))
