@@ -28,5 +28,13 @@ def test_checkpoint_reproduces_its_recorded_metrics(path):
     assert cfg.loss.use_self_mask == ("--no-self-mask" not in record["command"])
     ev = evaluate_checkpoint(path, frames=record["evaluation"]["frames"], seed=record["evaluation"]["seed"])
     assert abs(ev.errors["abs_rel"] - record["metrics"]["abs_rel"]) <= 1e-4
-    if path.stem.startswith("corridor"):  # the room checkpoints have not learned depth (see the README)
-        assert ev.beats_flat, f"{path.stem}: AbsRel {ev.errors['abs_rel']:.4f} vs a flat map's {ev.flat_abs_rel:.4f}"
+    assert ev.beats_flat, f"{path.stem}: AbsRel {ev.errors['abs_rel']:.4f} vs a flat map's {ev.flat_abs_rel:.4f}"
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_recorded_command_gives_the_checkpoints_config(path):
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from ship_checkpoints import command_config
+    record = json.loads(path.with_suffix(".json").read_text())
+    assert command_config(record["command"].split()) == load_checkpoint(path)[2].to_dict()

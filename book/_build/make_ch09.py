@@ -313,28 +313,31 @@ plt.show()
 md("""
 ## 5 · What reproduces here, and what does not
 
-The cell below states the comparisons from the numbers above rather than from hope. At
-the time of writing, the shipped records say:
+The paper's claims from its Tables 2 and 5, each checked by the cell below on the shipped
+full and no-$L_G$ checkpoints of both scenes (it prints the figures and which way each
+comparison goes; none are typed into this text):
 
-* **$L_G$ (+ $M_s$) improves depth a little:** corridor AbsRel 0.167 vs 0.178, δ1 0.813 vs
-  0.765; room 0.136 vs 0.138 (a tie). The paper's gap (0.132 vs ≈0.153–0.200) is larger.
-  One seed per variant, so differences of this size are within run-to-run noise.
-* **Depth consistency (Table 5) improves with $L_G$**: fitness 0.531 vs 0.486 (corridor),
-  0.973 vs 0.956 (room) — the same direction as the paper's 0.689 vs 0.663.
-* **The per-frame scale ratios do *not* vary less with $L_G$ here:** corridor
-  std 0.054 (full) vs 0.048 (no $L_G$), room 0.072 vs 0.072. On these short, smooth
-  synthetic videos, both networks are already nearly scale-consistent frame to frame;
-  this claim does not reproduce at this scale.
-* **Absolute accuracy is far from the paper's:** a tiny encoder trained from scratch for
-  minutes reaches AbsRel ≈ 0.15–0.17 on the corridor, not the library's target of 0.08
-  nor the paper's 0.132 with ImageNet-pretrained ResNet18 and 10 GPU-hours.
+* **$L_G$ (with $M_s$) improves depth** — the paper: AbsRel 0.132 with both, ≈0.153–0.200
+  without.
+* **Depth consistency (Table 5) improves with $L_G$** — the paper: fitness 0.689 vs 0.663.
+* **The per-frame scale ratios vary less with $L_G$** — the paper argues it with
+  trajectories; the release's only number is std(ratio) / median.
+
+Read the printout with two cautions. Each variant is one training run of one seed, so
+differences in the third decimal are within run-to-run noise (chapter 08's validation
+curve shows how much one run wanders). And the absolute accuracy of a tiny encoder trained
+from scratch for minutes on a CPU is far from the paper's (ImageNet-pretrained ResNet18,
+10 GPU-hours): the bar a model must clear here is the constant depth map, printed beside
+each scene — median scaling turns a constant into each frame's GT median, which scores well
+on a room only 2–4 m deep.
 """)
 
 code("""
 def compare(scene):
     f, n = shipped[f"{scene} full"], shipped[f"{scene} no_lg"]
     say = lambda better, what: f"  {what}: {'full better' if better else 'NOT better with L_G'}"
-    print(f"{scene}:")
+    print(f"{scene} (a constant depth map scores AbsRel {f['flat_abs_rel']:.4f}; "
+          f"full {'beats' if f['abs_rel'] < f['flat_abs_rel'] else 'does NOT beat'} it):")
     print(say(f["abs_rel"] < n["abs_rel"], f"AbsRel {f['abs_rel']:.4f} vs {n['abs_rel']:.4f}"))
     print(say(f["a1"] > n["a1"], f"δ1 {f['a1']:.4f} vs {n['a1']:.4f}"))
     print(say(f["scale_std"] < n["scale_std"], f"scale std {f['scale_std']:.4f} vs {n['scale_std']:.4f}"))

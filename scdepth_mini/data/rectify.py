@@ -15,8 +15,10 @@ there, ``I_src'(x') = I_src(K R K⁻¹ x')``, and the pair's remaining motion is
 Pixels whose ray leaves the source image come out black (0); they are inside the image
 frame, so the warp's out-of-view mask does not flag them. ``derotate_valid`` marks them:
 ``SnippetDataset`` hands them on as ``Snippet.content_src`` and the objective drops every
-pixel that would learn from them (at offset 6 in the room, 16° turns blacken a quarter of a
-source; left in, they gave the self-discovered mask something to hide, and the runs drifted).
+pixel that would learn from them. At offset 6 in the room, 16° turns blacken up to a quarter
+of a source; with those pixels left in, a run's L_G rose from 0.1 to 0.8 over 800 steps (the
+depths there turn inconsistent, and M_s then hides their photometric error); without them it
+stays near 0.04.
 
 At inference a model trained on rectified pairs needs each pair derotated the same way:
 ``video_rotations`` (ORB or GT per consecutive pair) and ``train.predict_relative_poses``.
