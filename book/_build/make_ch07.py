@@ -295,6 +295,29 @@ item = ds_wr[t - 1]                               # target t
 print("remaining rotation after GT rectification (deg):",
       [round(angle_deg(T[:3, :3].numpy().astype(np.float64)), 4) for T in item.T_src_tgt])
 print("remaining translation (m):", np.round(item.T_src_tgt[:, :3, 3].numpy(), 4))
+print(f"share of each derotated source that holds picture (content_src): "
+      f"{[f'{float(c.mean()):.1%}' for c in item.content_src]}")
+""")
+
+md("""
+Two consequences, both handled by the library:
+
+* **The black border.** A derotated source has no picture where its rays leave the original
+  image. Those pixels are black but inside the frame, so the warp's out-of-view mask does not
+  catch them. Each snippet carries them as `content_src` (1 = picture), and the objective
+  drops every target pixel that has no picture or lands on none. Left in, they give the
+  self-discovered mask something to hide: in a room run with sources 6 frames apart, $L_G$
+  climbed from 0.1 to 0.8 as the depths there turned inconsistent.
+* **Inference.** A PoseNet trained on rectified pairs has never seen a rotation, so at test
+  time each pair is derotated the same way and the rotation is put back:
+  `train.predict_relative_poses(pose_net, images, rotations, K)` with
+  `data.video_rotations(images, K, "orb")`; `network_video(..., rectify="orb", K=K)` does
+  it for the odometry and SLAM chapters.
+
+The shipped room checkpoints train with sources 6 frames apart and WR from the true rotation
+(`--offset 6 --rectify gt`, what a phone's gyroscope would give): one frame apart, the room's
+3 cm steps leave a constant depth map almost as good as the true one, and such runs learn no
+depth at all.
 """)
 
 md("""
@@ -322,7 +345,8 @@ md("""
 * Augmentation changes the camera: flip, zoom and crop must update $K$ (and a flip mirrors
   the motion). Warping an augmented snippet with its augmented $K$, depth and pose still
   reconstructs the target — that is the test the library runs, and this chapter's figure.
-* Weak rectification derotates each source by $K R K^{-1}$, leaving a pure translation.
+* Weak rectification derotates each source by $K R K^{-1}$, leaving a pure translation;
+  the black border it leaves is masked, and a model trained on it is derotated at inference too.
 
 **Exercises:** `exercises/ch07_data.ipynb` (`exercises/ch07_*.ipynb`) — intrinsics under
 scaling, flipping and the whole augmentation, and the release's `normalize`.
