@@ -34,8 +34,10 @@ COMMON = "--preset cpu-small --steps 800 --seed 0"
 # 0.0183 with GT poses) and runs learn no depth (AbsRel no better than a constant map). Sources
 # 6 frames (~18 cm) away carry the signal once the turn between them is removed (WR, Table 4):
 # with the renderer's rotation (what a phone's gyroscope would give) the run learns; ORB
-# rotations at 128×160 are 1.1° (median) / 4.1° (p90) off at that offset, and such a run
-# (before the content masks) collapsed to a constant depth.
+# rotations at 128×160 are 1.1° (median) / 4.1° (p90) off at that offset: before the content
+# masks such a run collapsed to a constant depth; with them (`--rectify orb`, same command
+# otherwise) it stayed constant for 600 steps and then reached AbsRel 0.096 by step 800 (one
+# seed; without WR at all the run stays at the constant map's 0.1288 for all 800 steps).
 CORRIDOR = f"--scene corridor --size 64x224 {COMMON} --lr 5e-4"
 ROOM = f"--scene room --size 128x160 {COMMON} --lr 1e-4 --offset 6 --rectify gt"
 # "no_lg" drops L_G and with it M_s, which is computed from L_G's D_diff (the paper: "simply
