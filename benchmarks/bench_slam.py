@@ -25,9 +25,9 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence  # noqa: E402
 from scdepth_mini.demo_model import shipped_checkpoint  # noqa: E402
 from scdepth_mini.metrics.trajectory import umeyama_alignment  # noqa: E402
-from scdepth_mini.pseudo_rgbd import inference_rectify, network_video, run_scene, tracker_config, trajectory_metrics  # noqa: E402
+from scdepth_mini.pseudo_rgbd import network_video, run_scene, tracker_config, trajectory_metrics  # noqa: E402
 from scdepth_mini.slam import run_slam  # noqa: E402
-from scdepth_mini.train import load_checkpoint  # noqa: E402
+from scdepth_mini.train import inference_rotations, load_checkpoint  # noqa: E402
 from scdepth_mini.slam.mono_vo import tracked_ate  # noqa: E402
 from bench_fusion import fusion_accuracy  # noqa: E402
 from figures import previous_figures, write_figures  # noqa: E402
@@ -104,7 +104,8 @@ def other_seeds(scene: str, size, seeds=(1001, 1002, 1003), frames: int = 150) -
     ratios: dict = {"motion": [], "posenet": []}
     for seed in seeds:  # one render and one network pass per seed, both priors on them
         seq = render_sequence(scene, frames, *size, seed=seed)
-        net = network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width), **inference_rectify(cfg, seq.K))
+        net = network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width), 
+                            rotations=inference_rotations(cfg, seq.images, seq.K), K=seq.K)
         gt = np.linalg.inv(seq.T_w_c[0]) @ seq.T_w_c
         alone = trajectory_metrics(gt, net.T_w_c)["ate_sim3_pct"]
         for init, prior in (("motion", None), ("posenet", net.rel_poses)):

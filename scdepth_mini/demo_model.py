@@ -16,10 +16,10 @@ import numpy as np
 import torch
 
 import scdepth_mini.checkpoint as ckpt
-from scdepth_mini.data import images_to_tensor, normalize, render_sequence, video_rotations
+from scdepth_mini.data import images_to_tensor, normalize, render_sequence
 from scdepth_mini.evaluate import evaluate_networks
 from scdepth_mini.objective import pair_terms
-from scdepth_mini.train import TrainConfig, load_checkpoint, predict_depths, predict_relative_poses, train
+from scdepth_mini.train import TrainConfig, inference_rotations, load_checkpoint, predict_depths, predict_relative_poses, train
 from scdepth_mini.viz import image_grid, save_figure, training_curves
 
 ASSETS = Path(__file__).parent / "assets"
@@ -58,10 +58,9 @@ def _networks(scene: str, train_steps: int, out_dir: Path, progress: bool):
     return depth_net, pose_net, cfg, state["history"], state["validation"]
 
 
-def _depth_panels(depth_net, pose_net, seq, frames=(5, 20, 35), rectify: "str | None" = None) -> list:
+def _depth_panels(depth_net, pose_net, cfg, seq, frames=(5, 20, 35)) -> list:
     """Per frame: image, GT depth, median-scaled prediction, |error|/GT; then the pair masks
-    (PoseNet's pose of the pair; rectify: the model's TrainConfig.rectify — its pose then
-    gets the pair's ORB rotation, as at inference everywhere)."""
+    (PoseNet's pose of the pair, derotated as at inference when ``cfg.rectify`` is set)."""
     imgs = images_to_tensor(seq.images)
     pred = predict_depths(depth_net, imgs)
     panels = []
@@ -73,7 +72,7 @@ def _depth_panels(depth_net, pose_net, seq, frames=(5, 20, 35), rectify: "str | 
                    ("predicted (median-scaled)", p, "depth", {"vmin": near, "vmax": far}),
                    ("|pred − GT| / GT", np.abs(p - gt) / gt, "error", {"vmax": 0.5})]
     t, s = frames[1], frames[1] - 1
-    rotations = video_rotations(seq.images[[s, t]], seq.K, "orb") if rectify else None
+    rotations = inference_rotations(cfg, seq.images[[s, t]], seq.K)
     pose = torch.from_numpy(predict_relative_poses(pose_net, imgs[[s, t]], rotations, seq.K)[1:]).float()  # T_s_t
     with torch.no_grad():
         terms = pair_terms(normalize(imgs[t:t + 1]), normalize(imgs[s:s + 1]), pred[t:t + 1], pred[s:s + 1],
@@ -94,7 +93,7 @@ def run_model_demo(out_dir, scene: str = "corridor", train_steps: int = 0,
     seq = render_sequence(scene, EVAL_FRAMES, cfg.height, cfg.width, seed=EVAL_SEED, num_moving=cfg.num_moving)
     title = (f"{scene} {cfg.height}×{cfg.width}, {cfg.steps} steps — held-out AbsRel {ev.errors['abs_rel']:.3f}, "
              f"δ1 {ev.errors['a1']:.3f}")
-    depth_fig = save_figure(image_grid(_depth_panels(depth_net, pose_net, seq, rectify=cfg.rectify), ncols=4, title=title),
+    depth_fig = save_figure(image_grid(_depth_panels(depth_net, pose_net, cfg, seq), ncols=4, title=title),
                             out / "demo_depth.png")
     curves_fig = save_figure(training_curves(history, validation), out / "demo_training.png")
     metrics = {"source": "trained now" if train_steps else f"shipped {scene}_full.pt", "config": cfg.to_dict(),

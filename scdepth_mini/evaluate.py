@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import torch
 
-from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence, video_rotations
+from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
-from scdepth_mini.train import load_checkpoint, predict_depths, predict_relative_poses
+from scdepth_mini.train import inference_rotations, load_checkpoint, predict_depths, predict_relative_poses
 
 ERROR_NAMES = ("abs_rel", "sq_rel", "rmse", "rmse_log", "log10", "a1", "a2", "a3")
 
@@ -88,7 +88,7 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
     err = depth_errors(gt, pred, dataset=dataset, protocol="paper")
     flat = depth_errors(gt, torch.ones_like(pred), dataset=dataset, protocol="paper")
     sc = scale_consistency(gt, pred, dataset=dataset, protocol="paper")
-    rotations = video_rotations(seq.images, seq.K, "orb") if cfg.rectify else None  # never GT at inference
+    rotations = inference_rotations(cfg, seq.images, seq.K)
     consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K), rotations=rotations)
     return Evaluation(scene, frames, seed, {k: float(getattr(err, k)) for k in ERROR_NAMES},
                       float(sc.median), float(sc.std_normalised), consistency, float(flat.abs_rel))

@@ -20,13 +20,12 @@ import torch
 import torch.nn.functional as F
 
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence
-from scdepth_mini.data.rectify import video_rotations
 from scdepth_mini.data.tensors import images_to_tensor
 from scdepth_mini.geometry import scale_intrinsics
 from scdepth_mini.metrics.trajectory import apply_alignment, ate, umeyama_alignment
 from scdepth_mini.slam import run_mono_vo, run_slam
 from scdepth_mini.slam.tracking import TrackerConfig
-from scdepth_mini.train import load_checkpoint, predict_depths, predict_relative_poses
+from scdepth_mini.train import inference_rotations, load_checkpoint, predict_depths, predict_relative_poses
 
 DEPTH_SOURCES = ("gt", "model", "none")
 INITS = ("motion", "posenet")
@@ -56,24 +55,23 @@ class NetworkVideo:
 
 @torch.no_grad()
 def network_video(depth_net, pose_net, images: np.ndarray, net_size: "tuple[int, int]",
-                  batch_size: int = 16, rectify: "str | None" = None, K=None) -> NetworkVideo:
+                  batch_size: int = 16, rotations=None, K=None) -> NetworkVideo:
     """Run DepthNet on every frame and PoseNet on consecutive pairs of (N,H,W,3) uint8 images
     (``batch_size`` pairs per call); the networks see the frames resized to ``net_size`` (H, W).
 
-    rectify: None, or for a model trained with weak rectification (its ``TrainConfig.rectify``)
-    where each pair's rotation comes from at inference: "orb" (ORB + essential matrix on the
-    full-size frames; K (3,3) of ``images`` needed). See ``train.predict_relative_poses``.
+    rotations: None, or for a model trained with weak rectification the pairs' R_{i−1}_i
+    (N,3,3) at the images' size (``train.inference_rotations(cfg, images, K)``), with K (3,3)
+    of ``images``. See ``train.predict_relative_poses``.
     """
     x = images_to_tensor(images)
     h, w = x.shape[-2:]
     small = F.interpolate(x, size=net_size, mode="bilinear", align_corners=False)
     depth = predict_depths(depth_net, small)
     depth = F.interpolate(depth, size=(h, w), mode="bilinear", align_corners=False)[:, 0].double().numpy()
-    rotations = K_small = None
-    if rectify is not None:
+    K_small = None
+    if rotations is not None:
         if K is None:
-            raise ValueError("K: network_video(rectify=...) needs the (3,3) intrinsics of images")
-        rotations = video_rotations(images, K, rectify)
+            raise ValueError("K: network_video(rotations=...) needs the (3,3) intrinsics of images")
         K_small = scale_intrinsics(torch.as_tensor(np.asarray(K, np.float64)), net_size[1] / w, net_size[0] / h).numpy()
     rel = predict_relative_poses(pose_net, small, rotations, K_small, batch_size)
     return NetworkVideo(depth, rel, chain(rel))
@@ -154,13 +152,8 @@ def run_scene(scene: str = "corridor", depth: str = "gt", init: str = "motion", 
 def _networks_for(scene: str, seq, checkpoint) -> NetworkVideo:
     from scdepth_mini.demo_model import shipped_checkpoint
     depth_net, pose_net, cfg = load_checkpoint(checkpoint or shipped_checkpoint(scene))
-    return network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width), **inference_rectify(cfg, seq.K))
-
-
-def inference_rectify(cfg, K) -> dict:
-    """network_video's rectify / K for a checkpoint's config: a model trained on weakly
-    rectified pairs gets ORB rotations at inference (never GT, even if it trained on GT ones)."""
-    return {"rectify": "orb", "K": K} if cfg.rectify else {}
+    return network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width),
+                         rotations=inference_rotations(cfg, seq.images, seq.K), K=seq.K)
 
 
 def _gt_over_pred(gt: np.ndarray, pred: np.ndarray) -> float:

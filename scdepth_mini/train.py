@@ -21,7 +21,7 @@ from tqdm.auto import tqdm
 import scdepth_mini.checkpoint as ckpt
 import scdepth_mini.distributed as distributed
 from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, normalize, render_sequence
-from scdepth_mini.data.rectify import derotate
+from scdepth_mini.data.rectify import derotate, video_rotations
 from scdepth_mini.data.snippets import SnippetDataset, collate
 from scdepth_mini.geometry import pose_vec_to_mat
 from scdepth_mini.objective import LossConfig, snippet_loss
@@ -186,6 +186,16 @@ def predict_relative_poses(pose_net: PoseNet, images: torch.Tensor, rotations=No
     if rotations is not None:
         rel[1:, :3, :] = np.asarray(rotations, np.float64)[1:] @ rel[1:, :3, :]
     return rel
+
+
+INFERENCE_ROTATION = "orb"  # where a WR-trained model's rotations come from at inference: never GT
+
+
+def inference_rotations(cfg: "TrainConfig", images: np.ndarray, K) -> "np.ndarray | None":
+    """The rotations ``predict_relative_poses`` needs for a model trained with ``cfg``:
+    R_{i−1}_i (N,3,3) of (N,H,W,3) uint8 images with intrinsics K (3,3) from ORB when
+    ``cfg.rectify`` is set (even if it trained on GT rotations), else None."""
+    return video_rotations(images, K, INFERENCE_ROTATION) if cfg.rectify else None
 
 
 class SnippetModel(torch.nn.Module):

@@ -189,3 +189,10 @@ def test_dataset_content_masks_mark_the_derotated_border(room):
     assert aug.content_src.shape == (2, 1, 128, 160) and not (black & (aug.content_src == 1)).any()
     batch = collate([ds[0], ds[1]])
     assert batch.content_src.shape == (2, 2, 1, 128, 160)
+
+
+def test_inference_rotations_follow_the_config_and_never_use_gt(room):
+    from scdepth_mini.train import TrainConfig, inference_rotations
+    assert inference_rotations(TrainConfig(scene="room"), room.images[:3], room.K) is None
+    got = inference_rotations(TrainConfig(scene="room", rectify="gt"), room.images[:3], room.K)
+    np.testing.assert_array_equal(got, video_rotations(room.images[:3], room.K, "orb"))

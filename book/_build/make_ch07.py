@@ -311,7 +311,7 @@ Two consequences, both handled by the library:
 * **Inference.** A PoseNet trained on rectified pairs has never seen a rotation, so at test
   time each pair is derotated the same way and the rotation is put back:
   `train.predict_relative_poses(pose_net, images, rotations, K)` with
-  `data.video_rotations(images, K, "orb")`; `network_video(..., rectify="orb", K=K)` does
+  `train.inference_rotations(cfg, images, K)` (ORB rotations); `network_video(..., rotations=, K=)` does
   it for the odometry and SLAM chapters.
 
 The shipped room checkpoints train with sources 6 frames apart and WR from the true rotation

@@ -144,11 +144,8 @@ def rectified_sources(seq, t: int, sources, rotation: str = "orb") -> tuple[np.n
         (estimate_rotation, identity where it fails) or "gt" (the ground-truth rotation).
     Returns: imgs_src (S,H,W,3) uint8 derotated, R (S,3,3) float64 the R_src_tgt used.
     """
-    if rotation not in ROTATION_SOURCES:
-        raise ValueError(f"rotation: expected one of {list(ROTATION_SOURCES)}, got {rotation!r}")
     T_w_c = getattr(seq, "T_w_c", None)
-    if rotation == "gt" and T_w_c is None:
-        raise ValueError("rotation: 'gt' needs seq.T_w_c (ground-truth poses); this sequence has none, use 'orb'")
+    _check_rotation_source(rotation, T_w_c, "seq.T_w_c")
     K = np.asarray(seq.K, dtype=np.float64)
     Rs = [_pair_rotation(seq.images, K, T_w_c, t, s, rotation) for s in sources]
     imgs = np.stack([derotate(seq.images[s], K, R) for s, R in zip(sources, Rs)])
@@ -162,15 +159,19 @@ def video_rotations(images: np.ndarray, K, rotation: str = "orb", T_w_c=None) ->
     ``train.predict_relative_poses``). images (N,H,W,3) uint8, K (3,3) at their size;
     rotation "orb" (estimate_rotation, identity where it fails) or "gt" (needs T_w_c (N,4,4)).
     """
-    if rotation not in ROTATION_SOURCES:
-        raise ValueError(f"rotation: expected one of {list(ROTATION_SOURCES)}, got {rotation!r}")
-    if rotation == "gt" and T_w_c is None:
-        raise ValueError("rotation: 'gt' needs T_w_c (ground-truth poses); use 'orb'")
+    _check_rotation_source(rotation, T_w_c, "T_w_c")
     K = np.asarray(K, dtype=np.float64)
     out = np.tile(np.eye(3), (len(images), 1, 1))
     for i in range(1, len(images)):
         out[i] = _pair_rotation(images, K, T_w_c, i, i - 1, rotation)
     return out
+
+
+def _check_rotation_source(rotation: str, T_w_c, where: str) -> None:
+    if rotation not in ROTATION_SOURCES:
+        raise ValueError(f"rotation: expected one of {list(ROTATION_SOURCES)}, got {rotation!r}")
+    if rotation == "gt" and T_w_c is None:
+        raise ValueError(f"rotation: 'gt' needs {where} (ground-truth poses); it is missing, use 'orb'")
 
 
 def _pair_rotation(images, K, T_w_c, t: int, s: int, rotation: str) -> np.ndarray:

@@ -112,10 +112,10 @@ class SnippetDataset(torch.utils.data.Dataset):
     def __getitem__(self, i: int) -> Snippet:
         v, t = self.indices[i]
         video = self.videos[v]
-        srcs, R = self._sources(v, t)
+        srcs, R, content = self._sources(v, t)
         frames = np.concatenate([np.asarray(video.images[t])[None], srcs])
-        if R is not None:  # the content masks ride along as white/black frames through the augmentation
-            frames = np.concatenate([frames, self._content(v, t, srcs.shape[1:], R)])
+        if content is not None:  # the content masks ride along as white/black frames through the augmentation
+            frames = np.concatenate([frames, content])
         depths = getattr(video, "depths", None)
         depth = None if depths is None else np.asarray(depths[t], dtype=np.float32)
         K, flipped = np.asarray(video.K, dtype=np.float64), False
@@ -123,27 +123,24 @@ class SnippetDataset(torch.utils.data.Dataset):
             rng = np.random.default_rng([self.seed, self.epoch, i])
             frames, K, depth, flipped = augment(frames, K, rng, self.profile, depth)
         n_src = len(srcs)
-        content = None if R is None else torch.from_numpy(frames[1 + n_src:, None, :, :, 0] == 255).float()
+        content = None if content is None else torch.from_numpy(frames[1 + n_src:, None, :, :, 0] == 255).float()
         imgs = images_to_tensor(frames[:1 + n_src])
         return Snippet(imgs[0], imgs[1:], torch.from_numpy(K).float(),
                        None if depth is None else torch.from_numpy(np.ascontiguousarray(depth))[None],
                        self._poses(video, t, flipped, R), t, v, content)
 
-    def _content(self, v: int, t: int, shape, R: np.ndarray) -> np.ndarray:
-        """(S,H,W,3) uint8: 255 where each derotated source saw its image, else 0."""
-        if ("content", v, t) not in self._rectified:
-            K = np.asarray(self.videos[v].K, dtype=np.float64)
-            masks = [derotate_valid(shape, K, r) for r in R]
-            self._rectified["content", v, t] = np.stack([np.repeat(m[..., None], 3, -1) for m in masks]).astype(np.uint8) * 255
-        return self._rectified["content", v, t]
-
-    def _sources(self, v: int, t: int) -> tuple[np.ndarray, "np.ndarray | None"]:
-        """Source frames (2,H,W,3) uint8 of target t of video v, derotated when rectifying, and the R used."""
+    def _sources(self, v: int, t: int) -> tuple:
+        """Source frames (2,H,W,3) uint8 of target t of video v, derotated when rectifying; the
+        R (2,3,3) used and content (2,H,W,3) uint8, 255 where each derotated source saw its
+        image and 0 on its black border (both None when not rectifying). Kept per pair."""
         video, pair = self.videos[v], (t - self.offset, t + self.offset)
         if self.rectify is None:
-            return np.stack([video.images[s] for s in pair]), None
+            return np.stack([video.images[s] for s in pair]), None, None
         if (v, t) not in self._rectified:
-            self._rectified[v, t] = rectified_sources(video, t, pair, self.rectify)
+            imgs, R = rectified_sources(video, t, pair, self.rectify)
+            K = np.asarray(video.K, dtype=np.float64)
+            content = np.stack([derotate_valid(imgs.shape[1:], K, r) for r in R]).astype(np.uint8) * 255
+            self._rectified[v, t] = imgs, R, np.repeat(content[..., None], 3, -1)
         return self._rectified[v, t]
 
     def _poses(self, video, t: int, flipped: bool, R: "np.ndarray | None" = None) -> "torch.Tensor | None":
