@@ -8,7 +8,8 @@ Usage (from the repository root; `make bench` runs it after the bench scripts):
 Each `benchmarks/bench_<name>.py` writes `outputs/bench/<name>.json`, a flat dict of
 figure name -> number or string, plus an optional
 
-    "_meta": {"title": "...", "units": {figure: "ms"}, "targets": {figure: "≥ 30"}}
+    "_meta": {"title": "...", "units": {figure: "ms"}, "targets": {figure: "≥ 30"},
+              "details": {...}}  # optional: kept as is, not shown in the README table
 
 `outputs/` is git-ignored, so the figures are merged into the committed
 `benchmarks/results.json` (one entry per benchmark, stamped with machine and date) and the
@@ -55,6 +56,7 @@ def read_bench_json(path: Path) -> dict:
         "figures": data,
         "units": dict(meta.get("units", {})),
         "targets": dict(meta.get("targets", {})),
+        **({"details": meta["details"]} if "details" in meta else {}),  # e.g. every run of an ablation
         "machine": machine_description(),
         # The day the script wrote the file, so re-collecting a stale file keeps its date.
         "date": dt.date.fromtimestamp(path.stat().st_mtime).isoformat(),

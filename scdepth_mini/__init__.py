@@ -13,7 +13,7 @@ from scdepth_mini.losses import (
     ssim_loss_map,
 )
 from scdepth_mini.masks import auto_mask, self_discovered_mask
-from scdepth_mini.objective import LossConfig, LossTerms, PairTerms, pair_terms, snippet_loss
+from scdepth_mini.objective import TABLE2_VARIANTS, LossConfig, LossTerms, PairTerms, pair_terms, snippet_loss
 from scdepth_mini.warp import WarpResult, inverse_warp, uv_to_grid
 
 __version__ = "0.1.0"

@@ -67,6 +67,20 @@ class LossConfig:
         return replace(self, **changes)
 
 
+# The paper's Table 2 rows (and its two other ablations) as LossConfig changes; baseline =
+# photometric + smoothness. M_s is never used without L_G: it is derived from L_G's D_diff,
+# and without L_G the photometric term falls by making depths inconsistent (M_s → 0).
+TABLE2_VARIANTS: dict[str, dict] = {
+    "baseline": dict(w_geometry=0.0, use_self_mask=False, use_auto_mask=False),
+    "+L_G": dict(use_self_mask=False, use_auto_mask=False),
+    "+L_G+M_s": dict(use_auto_mask=False),
+    "+L_G+M_a": dict(use_self_mask=False),
+    "full": dict(),
+    "full, NCC": dict(structure="ncc"),
+    "full, multi-scale": dict(num_scales=4),
+}
+
+
 @dataclass(frozen=True)
 class PairTerms:
     """One directed pair target ← source.

@@ -233,3 +233,17 @@ class TestContentMasks:
         with pytest.raises(ValueError, match="content_src: expected one entry per source image"):
             snippet_loss(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]], poses[:2], poses[2:], K,
                          cfg, content[:1])
+
+
+def test_table2_variants_are_the_papers_rows():
+    from scdepth_mini import TABLE2_VARIANTS
+    cfgs = {name: LossConfig().with_(**changes) for name, changes in TABLE2_VARIANTS.items()}
+    has = {name: (c.w_geometry > 0, c.use_self_mask, c.use_auto_mask) for name, c in cfgs.items()}
+    assert has["baseline"] == (False, False, False)  # photometric + smoothness only
+    assert has["+L_G"] == (True, False, False)
+    assert has["+L_G+M_s"] == (True, True, False)
+    assert has["+L_G+M_a"] == (True, False, True)
+    assert has["full"] == has["full, NCC"] == has["full, multi-scale"] == (True, True, True)
+    assert cfgs["full"] == LossConfig()  # the default objective is the paper's full model
+    assert (cfgs["full, NCC"].structure, cfgs["full, multi-scale"].num_scales) == ("ncc", 4)
+    assert all(g or not s for g, s, _ in has.values())  # M_s is never used without L_G

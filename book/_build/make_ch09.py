@@ -52,6 +52,7 @@ from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
 from scdepth_mini.demo_model import ASSETS, shipped_checkpoint
 from scdepth_mini.evaluate import evaluate_networks, video_consistency
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
+from scdepth_mini.objective import TABLE2_VARIANTS
 from scdepth_mini.train import TrainConfig, load_checkpoint, predict_depths, train
 from scdepth_mini.viz import image_grid
 from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
@@ -245,7 +246,8 @@ The paper's Table 2 (KITTI, ResNet18, 416×128, 10 h per run on a GPU):
 Our budget is minutes on 2 CPU cores. What exists:
 
 * `benchmarks/results.json` holds the measured benchmark figures; its `ablation` entry
-  (written by `benchmarks/long_ablation.py`, ~70 min) is used when present;
+  (written by `benchmarks/long_ablation.py`, ~90 min: 7 variants × 2 seeds, each scored on
+  3 held-out videos) is used when present;
 * the **shipped checkpoints** are a two-row ablation on both scenes — `full` vs `no_lg`
   (trained with `--no-geometry --no-self-mask`, i.e. baseline + $M_a$), 800 steps, seed 0 —
   with their metrics recorded next to them;
@@ -272,13 +274,9 @@ for k, m in rows.items():
 """)
 
 code("""
-VARIANTS = {                     # Table 2's rows as LossConfig switches (baseline = photometric + smoothness)
-    "baseline": dict(w_geometry=0.0, use_self_mask=False, use_auto_mask=False),
-    "+L_G": dict(use_self_mask=False, use_auto_mask=False),
-    "+L_G+M_s": dict(use_auto_mask=False),
-    "+L_G+M_a": dict(use_self_mask=False),
-    "full": dict(),
-}
+# Table 2's five rows as LossConfig switches (the library's TABLE2_VARIANTS also holds NCC and multi-scale)
+VARIANTS = {name: TABLE2_VARIANTS[name] for name in ("baseline", "+L_G", "+L_G+M_s", "+L_G+M_a", "full")}
+print(VARIANTS)
 if not FAST:
     STEPS = 300                  # ~3-4 min per variant on 2 cores; the shipped runs used 800
     for name, switches in tqdm(VARIANTS.items(), desc="ablation"):
@@ -351,6 +349,39 @@ print(f"(and on the {FRAMES} frames evaluated above: fitness full {table5['full'
 """)
 
 md("""
+The shipped pairs are one seed each. `benchmarks/long_ablation.py` trains every Table 2 row
+with several seeds and scores each run on several held-out videos; when its record is
+present, the cell below checks the same claims on the means, and says whether the gap is
+larger than the spread between seeds (half the max − min over seeds, averaged over the pair).
+""")
+
+code("""
+runs = results.get("ablation", {}).get("details")
+CLAIMS = [  # (claim, variant, compared with, metric, True if lower is better)
+    ("L_G helps depth", "+L_G", "baseline", "abs_rel", True),
+    ("M_s helps depth (on top of L_G)", "+L_G+M_s", "+L_G", "abs_rel", True),
+    ("M_a helps depth (on top of L_G)", "+L_G+M_a", "+L_G", "abs_rel", True),
+    ("full beats +L_G+M_s", "full", "+L_G+M_s", "abs_rel", True),
+    ("SSIM beats NCC", "full", "full, NCC", "abs_rel", True),
+    ("L_G lowers the scale spread", "+L_G", "baseline", "scale_std", True),
+    ("L_G raises Table 5 fitness", "+L_G", "baseline", "fitness", False),
+]
+if runs:
+    mean = lambda v, m: float(np.mean([r[m] for r in runs[v]]))
+    half = lambda v, m: (max(r[m] for r in runs[v]) - min(r[m] for r in runs[v])) / 2
+    print(f"{len(runs['full'])} seeds per variant")
+    for claim, a, b, m, lower in CLAIMS:
+        gap = mean(b, m) - mean(a, m) if lower else mean(a, m) - mean(b, m)
+        noise = (half(a, m) + half(b, m)) / 2
+        verdict = ("holds" if gap > noise else "same direction, within the seeds' spread") if gap > 0 else "does NOT hold"
+        print(f"{claim:<34} {m:<9} {mean(a, m):.4f} vs {mean(b, m):.4f} (spread ±{noise:.4f}): {verdict}")
+    best = min(runs, key=lambda v: mean(v, "abs_rel"))
+    print(f"best AbsRel: {best} ({mean(best, 'abs_rel'):.4f}); the paper's best is full")
+else:
+    print("no per-run ablation record in benchmarks/results.json yet (run benchmarks/long_ablation.py)")
+""")
+
+md("""
 > **Paper vs released code — evaluation**
 >
 > * **Two depth-metric scripts:** the release's `eval_depth.py` (published tables;
@@ -373,8 +404,9 @@ md("""
   crop, caps, resize and clamp order are part of the number.
 * Per-image scaling hides scale drift; the per-frame ratios and the Table 5 registration
   fitness expose it.
-* In miniature, $L_G$ helps depth consistency (fitness) and depth a little; the smaller
-  scale spread the paper attributes to it does not show up on our short videos.
+* Which of Table 2's and Table 5's claims reproduce in miniature is printed in section 5
+  from the measured records, with the spread between seeds next to each gap: at this
+  budget, one seed's difference is often smaller than the noise.
 
 **Exercises:** `exercises/ch09_evaluation.ipynb` (`exercises/ch09_*.ipynb`) — median-scaled
 depth errors and the per-frame scale ratios of a video.

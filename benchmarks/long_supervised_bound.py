@@ -1,0 +1,103 @@
+"""What the corridor recipe's DepthNet reaches when it is *given* the true depth (a bound).
+
+Self-supervised training can only approach what the same network, size, data and step budget
+learn from ground-truth depth. This trains DepthNet alone with the scale-invariant log loss of
+Eigen et al. (2014), d = log D̂ − log D over valid pixels, loss = mean(d²) − λ·mean(d)²
+(λ = 0.85; the log-scale of D̂ stays free, as in median-scaled evaluation), on the corridor
+recipe's snippets (their augmented target frames and depths), then scores it exactly as
+`long_corridor.py` does: paper protocol, median scaling, on held-out videos seeds 1000, 1001, …
+Besides the mean it splits each video's AbsRel into the share from pixels on the moving
+object and the rest (the mover is what self-supervision gets wrong; supervision does not).
+
+Usage: python benchmarks/long_supervised_bound.py [--steps 1500] [--train-sequences 1 10] [--eval-videos 3]
+Writes outputs/bench/supervised_bound.json. A diagnostic, not a method of the paper.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+
+import numpy as np
+import torch
+from figures import write_figures  # benchmarks/figures.py (the script's own folder)
+from long_corridor import CORRIDOR  # the corridor recipe (size, lr, batch, frames), one version
+
+LAMBDA = 0.85  # Eigen et al.'s scale-invariant weight
+
+
+def scale_invariant_loss(pred: torch.Tensor, gt: torch.Tensor) -> torch.Tensor:
+    """Eigen's scale-invariant log loss of depths (B,1,H,W) over pixels with 0 < gt < 80."""
+    valid = (gt > 0) & (gt < 80)
+    d = torch.log(pred[valid]) - torch.log(gt[valid])
+    return (d ** 2).mean() - LAMBDA * d.mean() ** 2
+
+
+def train_supervised(steps: int, train_sequences: int, seed: int = 0):
+    """DepthNet trained on GT depth with the corridor recipe; returns (net in eval mode, cfg, minutes)."""
+    from scdepth_mini.data import normalize
+    from scdepth_mini.data.snippets import collate
+    from scdepth_mini.train import TrainConfig, batch_indices, build_networks, datasets
+    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "seed": seed,
+                                             "train_sequences": train_sequences})
+    depth_net, _ = build_networks(cfg, torch.device("cpu"))
+    optimizer = torch.optim.Adam(depth_net.parameters(), lr=cfg.lr, betas=(0.9, 0.999))
+    data, _ = datasets(cfg)
+    t0 = time.perf_counter()
+    depth_net.train()
+    for step in range(steps):
+        data.epoch = step // max(len(data) // cfg.batch_size, 1)
+        batch = collate([data[i] for i in batch_indices(len(data), cfg.batch_size, cfg.seed, step)])
+        loss = scale_invariant_loss(depth_net(normalize(batch.img_tgt)), batch.depth_tgt)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+    return depth_net.eval(), cfg, (time.perf_counter() - t0) / 60
+
+
+def score(depth_net, cfg, eval_videos: int) -> dict:
+    """Mean AbsRel / δ1 (paper protocol) over held-out videos, and the mover's share of AbsRel."""
+    from scdepth_mini.data import images_to_tensor, render_sequence
+    from scdepth_mini.train import predict_depths, validate_depth
+    rows = []
+    for k in range(eval_videos):
+        seq = render_sequence(cfg.scene, 40, cfg.height, cfg.width, seed=1000 + k, num_moving=cfg.num_moving)
+        err = validate_depth(depth_net, seq)
+        rows.append((float(err["abs_rel"]), float(err["a1"]), mover_share(predict_depths(
+            depth_net, images_to_tensor(seq.images))[:, 0].numpy(), seq.depths, seq.motion_masks)))
+    return {"abs_rel": statistics.mean(r[0] for r in rows), "a1": statistics.mean(r[1] for r in rows),
+            "abs_rel_seed1000": rows[0][0], "mover_share": statistics.mean(r[2] for r in rows)}
+
+
+def mover_share(pred: np.ndarray, gt: np.ndarray, motion: np.ndarray) -> float:
+    """Fraction of the per-pixel |D̂·s − D|/D sum (s = per-frame median ratio, 0 < D < 80, no crop)
+    that falls on moving-object pixels; pred, gt, motion (N,H,W)."""
+    on, total = 0.0, 0.0
+    for p, g, m in zip(pred, gt, motion):
+        v = (g > 1e-3) & (g < 80)
+        rel = np.abs(np.clip(p * np.median(g[v]) / np.median(p[v]), 1e-3, 80) - g)[v] / g[v]
+        on, total = on + rel[m[v].astype(bool)].sum(), total + rel.sum()
+    return float(on / total)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=1500)
+    ap.add_argument("--train-sequences", type=int, nargs="+", default=[1, 10])
+    ap.add_argument("--eval-videos", type=int, default=3)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(2)
+    figures = {}
+    for n in args.train_sequences:
+        net, cfg, minutes = train_supervised(args.steps, n)
+        row = {**score(net, cfg, args.eval_videos), "minutes": minutes}
+        print(f"supervised, {n} training layout(s): " + "  ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
+        figures.update({f"supervised {n} layouts {k}": round(v, 4) for k, v in row.items()})
+    figures["_meta"] = {"title": f"Supervised bound: corridor recipe's DepthNet on GT depth, {args.steps} steps, "
+                                 f"means over {args.eval_videos} held-out videos"}
+    write_figures("supervised_bound", figures)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,38 @@
+"""The measuring helpers of benchmarks/ that compute a figure themselves (not the runs)."""
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import long_supervised_bound as bound  # noqa: E402
+
+
+def test_scale_invariant_loss_ignores_a_global_scale_as_eigen_defines_it():
+    gt = torch.rand(2, 1, 8, 8) * 50 + 1
+    assert float(bound.scale_invariant_loss(gt, gt)) == pytest.approx(0.0, abs=1e-7)
+    # a constant log offset c: mean(d²) − λ mean(d)² = (1 − λ) c²
+    c = math.log(3.0)
+    assert float(bound.scale_invariant_loss(3.0 * gt, gt)) == pytest.approx((1 - bound.LAMBDA) * c * c, rel=1e-5)
+    far = gt.clone()
+    far[0, 0, 0, 0] = 90.0  # beyond the 80 m cap: not counted
+    pred = far.clone()
+    pred[0, 0, 0, 0] = 1.0
+    assert float(bound.scale_invariant_loss(pred, far)) == pytest.approx(0.0, abs=1e-7)
+
+
+def test_mover_share_puts_each_error_where_it_is():
+    gt = np.full((2, 10, 10), 10.0)
+    motion = np.zeros_like(gt, dtype=bool)
+    motion[:, :2, :2] = True  # 4 of 100 pixels per frame, too few to move the median
+    pred = gt.copy()
+    pred[motion] = 20.0
+    assert bound.mover_share(pred, gt, motion) == pytest.approx(1.0)
+    pred = gt.copy()
+    pred[:, 5:7, 5:7] = 20.0  # the same error on static pixels
+    assert bound.mover_share(pred, gt, motion) == pytest.approx(0.0)
+    pred[motion] = 20.0
+    assert bound.mover_share(pred, gt, motion) == pytest.approx(0.5)
