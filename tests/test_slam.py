@@ -186,6 +186,19 @@ class TestTracking:
         assert np.allclose(b.T_w_c[:, :3, 3], 2.0 * a.T_w_c[:, :3, 3], atol=1e-4 * 2 * 9)
         assert np.allclose(b.T_w_c[:, :3, :3], a.T_w_c[:, :3, :3], atol=1e-5)
 
+    def test_depth_scale_alignment_undoes_per_frame_scale_errors(self, corridor):
+        n = 20
+        f = 1.0 + 0.08 * np.random.default_rng(0).standard_normal(n)  # each frame's depth off by f_i
+        f[0] = 1.0  # frame 0 fixes the map's scale
+        depths = corridor.depths[:n] * f[:, None, None]
+        plain = run_slam(corridor.images[:n], depths, corridor.K)
+        aligned = run_slam(corridor.images[:n], depths, corridor.K, config=TrackerConfig(align_depth_scale=True))
+        assert np.allclose(plain.depth_scale, 1.0)
+        # the map asks each frame for 1 / f_i, the factor that brings its depth back to frame 0's scale
+        assert np.abs(aligned.depth_scale[1:] * f[1:] - 1).max() < 0.01
+        gt = np.linalg.inv(corridor.T_w_c[0]) @ corridor.T_w_c[:n]
+        assert ate(gt, aligned.T_w_c, "none") < 0.5 * ate(gt, plain.T_w_c, "none")
+
     def test_pose_guesses_are_used(self, corridor):
         n = 12
         gt = corridor.T_w_c[:n]

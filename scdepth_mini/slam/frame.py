@@ -136,6 +136,13 @@ class Frame:
     def __len__(self) -> int:
         return len(self.feats)
 
+    def rescale_depth(self, scale: float, bf: float) -> None:
+        """Multiply every keypoint depth by ``scale`` > 0 and recompute u_R (no depth stays none)."""
+        if not (np.isfinite(scale) and scale > 0):
+            raise ValueError(f"scale: expected a finite number > 0, got {scale!r}")
+        self.depth_kp = self.depth_kp * scale
+        self.u_right = right_coordinate(self.feats.uv[:, 0], self.depth_kp, bf)
+
     def backproject(self, idx: np.ndarray) -> np.ndarray:
         """World points (M,3) of keypoints ``idx`` from their depth and the frame pose."""
         if self.T_c_w is None:

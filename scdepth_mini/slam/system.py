@@ -32,7 +32,9 @@ class SlamResult:
     T_w_c (N,4,4) camera-to-world (NaN where not tracked, i.e. while INIT); state: tuple of
     "INIT"/"OK"/"LOST"; tracked, inliers, matched_last (N,) int; keyframe (N,) bool;
     seconds (N,) per frame; stage_seconds: stage -> (N,) (extract, track, map); map_points
-    (M,3) world; keyframes: frame indices; initialized_at: first tracked frame (−1 = never).
+    (M,3) world; keyframes: frame indices; initialized_at: first tracked frame (−1 = never);
+    bf: the virtual stereo baseline·fx; depth_scale (N,) the factor each frame's depth was
+    scaled by to agree with the map (TrackerConfig.align_depth_scale; 1 where off).
     """
     T_w_c: np.ndarray
     state: tuple
@@ -46,6 +48,7 @@ class SlamResult:
     keyframes: tuple
     initialized_at: int
     bf: float
+    depth_scale: "np.ndarray | None" = None
 
     @property
     def lost_frames(self) -> int:
@@ -119,7 +122,8 @@ class PseudoRGBDSLAM:
                           {"extract": extract, "track": track},
                           world.points.copy() if world else np.zeros((0, 3)),
                           tuple(kf.index for kf in world.keyframes) if world else (), first,
-                          float(self.tracker.bf) if self.tracker else float("nan"))
+                          float(self.tracker.bf) if self.tracker else float("nan"),
+                          np.array([s.depth_scale for _, s, *_ in rows], np.float64))
 
 
 def run_slam(images, depths, K, pose_guesses=None, *, n_features: int = DEFAULT_FEATURES,

@@ -44,6 +44,13 @@ class TrackerConfig:
     # keypoints whose 3×3 neighbourhood spans a depth ratio above this get no depth (None: keep
     # all, as ORB-SLAM2; pseudo_rgbd sets 1.05 for network depth); see slam.frame.keypoint_depth
     depth_edge_ratio: "float | None" = None
+    # rescale each frame's depth to the map before the local-map search and before it makes
+    # new points: s = median(map depth / own depth) over the points matched against the last
+    # frame (see map_depth_scale). An experiment for network depth whose scale wanders from
+    # frame to frame; off = ORB-SLAM2, which trusts a sensor's depth. Off for network depth too:
+    # it helps on the room but hurts on the corridor, where a depth-dependent bias of the ratio
+    # compounds frame after frame (the map's scale drifts); see the issue notes
+    align_depth_scale: bool = False
 
     def __post_init__(self):
         r = self.depth_edge_ratio
@@ -62,6 +69,7 @@ class TrackStats:
     inliers: int
     keyframe: bool
     new_points: int
+    depth_scale: float = 1.0  # factor applied to the frame's depth (align_depth_scale), else 1
 
 
 class Tracker:
@@ -118,6 +126,10 @@ class Tracker:
         matched_last = res.n_inliers
         frame.map_ids[:] = -1
         frame.map_ids[m.kp_idx[res.inlier]] = m.point_idx[res.inlier]
+        scale = 1.0
+        if self.cfg.align_depth_scale:
+            scale = map_depth_scale(frame, res.T_c_w, self.map.points[m.point_idx[res.inlier]], m.kp_idx[res.inlier])
+            frame.rescale_depth(scale, self.bf)
         local = np.setdiff1d(self.map.local_points(self.cfg.local_keyframes), frame.map_ids[frame.map_ids >= 0])
         m2 = self._search(frame, res.T_c_w, local, self.cfg.th_local, free=frame.map_ids < 0)
         both = Matches(np.concatenate([m.point_idx[res.inlier], m2.point_idx]),
@@ -134,7 +146,7 @@ class Tracker:
         if keyframe:
             self._add_keyframe(frame)
         self._accept(frame, keyframe)
-        return TrackStats(OK, matched_last, len(both), res2.n_inliers, keyframe, n_new)
+        return TrackStats(OK, matched_last, len(both), res2.n_inliers, keyframe, n_new, scale)
 
     def _search(self, frame, T_c_w, ids, th, free=None) -> Matches:
         m = search_by_projection(frame, T_c_w, self.map.points[ids], self.map.desc[ids],
@@ -179,3 +191,19 @@ class Tracker:
             self.velocity = frame.T_c_w @ np.linalg.inv(self.last.T_c_w)
         self.last = frame
         self.frames_since_keyframe = 0 if keyframe else self.frames_since_keyframe + 1
+
+
+MIN_SCALE_POINTS = 20  # matched points with depth needed to measure a frame's depth scale
+
+
+def map_depth_scale(frame: Frame, T_c_w: np.ndarray, points: np.ndarray, kp_idx: np.ndarray) -> float:
+    """How much the map says the frame's depth should be scaled: the median over matched
+    keypoints ``kp_idx`` (M,) with depth of z_map / z_own, z_map = depth of their map
+    ``points`` (M,3) world in the camera ``T_c_w`` (4,4); 1.0 when fewer than
+    MIN_SCALE_POINTS pairs are usable."""
+    z_map = points @ T_c_w[2, :3] + T_c_w[2, 3]
+    z_own = frame.depth_kp[kp_idx]
+    ok = (z_own > 0) & (z_map > 0)
+    if ok.sum() < MIN_SCALE_POINTS:
+        return 1.0
+    return float(np.median(z_map[ok] / z_own[ok]))
