@@ -363,6 +363,7 @@ CLAIMS = [  # (claim, variant, compared with, metric, True if lower is better)
     ("M_a helps depth (on top of L_G)", "+L_G+M_a", "+L_G", "abs_rel", True),
     ("full beats +L_G+M_s", "full", "+L_G+M_s", "abs_rel", True),
     ("SSIM beats NCC", "full", "full, NCC", "abs_rel", True),
+    ("one scale is enough (vs four)", "full", "full, multi-scale", "abs_rel", True),
     ("L_G lowers the scale spread", "+L_G", "baseline", "scale_std", True),
     ("L_G raises Table 5 fitness", "+L_G", "baseline", "fitness", False),
 ]
