@@ -383,6 +383,32 @@ else:
 """)
 
 md("""
+### How far could this network get at all?
+
+A from-scratch tiny network stays well above the paper's AbsRel. To separate what
+self-supervision costs from what the network, the data and the budget allow, the benchmark
+`benchmarks/long_supervised_bound.py` trains the *same* DepthNet with the same data and steps
+on the **true** depth (Eigen's scale-invariant log loss), once on one training layout and once
+on ten, and scores it the same way. It also measures how much of the AbsRel sits on the
+moving object: an oncoming mover that passes close to the camera is what self-supervision
+gets most wrong, so a few per cent of the pixels can carry a large share of the error (the
+`mover_share` figures).
+""")
+
+code("""
+bound = results.get("supervised_bound", {}).get("figures")
+corridor_now = results.get("corridor", {}).get("figures", {})
+if bound:
+    for key, value in bound.items():
+        print(f"{key:<45} {value}")
+    if corridor_now:
+        print(f"{'self-supervised corridor run (long_corridor.py)':<45} AbsRel {corridor_now.get('corridor_abs_rel')} "
+              f"(on seed 1000), δ1 {corridor_now.get('corridor_a1')}")
+else:
+    print("no 'supervised_bound' record in benchmarks/results.json yet (run benchmarks/long_supervised_bound.py)")
+""")
+
+md("""
 > **Paper vs released code — evaluation**
 >
 > * **Two depth-metric scripts:** the release's `eval_depth.py` (published tables;
