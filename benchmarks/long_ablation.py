@@ -9,11 +9,15 @@ mover comes close costs AbsRel by itself), so every run is scored on several hel
 outputs/bench/ablation.json with the means and every run's figures. This is long: 7 variants ×
 seeds × the budget (default 2 seeds × 800 steps at 64×224 ≈ 90 minutes on 2 cores; `make bench-long`).
 
+The JSON is rewritten after every run; `--resume LOG` reuses the runs a stopped run printed.
+
 Usage: python benchmarks/long_ablation.py [--seeds 2] [--steps 800] [--eval-videos 3] [--variants full baseline ...]
+       [--resume LOG]
 """
 from __future__ import annotations
 
 import argparse
+import re
 import statistics
 import sys
 import time
@@ -28,6 +32,9 @@ from long_corridor import CORRIDOR  # the corridor recipe (size, lr, batch, fram
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = TABLE2_VARIANTS  # scdepth_mini.objective: Table 2's rows, then NCC and multi-scale
+
+
+RUN_LINE = re.compile(r"^  (?P<variant>.+) seed (?P<seed>\d+): (?P<figures>.+)$")  # what run() prints
 
 
 def run(variant: str, seed: int, steps: int, size: tuple[int, int], eval_videos: int) -> dict:
@@ -49,6 +56,35 @@ def run(variant: str, seed: int, steps: int, size: tuple[int, int], eval_videos:
     return out
 
 
+def read_log(path: Path, header: str) -> dict:
+    """Runs already measured, from a log this script printed: {(variant, seed): figures}.
+    A log whose settings line differs from ``header`` is refused (its runs would not compare)."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    settings = [ln for ln in lines if ln.startswith("long_ablation settings:")]
+    if settings and settings[0] != header:
+        raise SystemExit(f"--resume {path}: its runs used {settings[0]!r}, not {header!r}")
+    if not settings:
+        print(f"--resume {path}: no settings line; assuming its runs used {header!r}", flush=True)
+    done = {}
+    for line in lines:
+        m = RUN_LINE.match(line)
+        if m and m["variant"] in VARIANTS:
+            values = m["figures"].split()
+            done[(m["variant"], int(m["seed"]))] = {k: float(v) for k, v in zip(values[::2], values[1::2])}
+    return done
+
+
+def summary(per_run: dict, seeds: int, title: str) -> dict:
+    """Figures (means over seeds) of the variants with every seed done, plus every run under details."""
+    figures = {}
+    for variant, runs in per_run.items():
+        if len(runs) == seeds:
+            for k in ("abs_rel", "a1", "scale_std", "fitness", "minutes"):
+                figures[f"{variant} {k}"] = round(statistics.mean(r[k] for r in runs), 4)
+    figures["_meta"] = {"title": title, "details": per_run}
+    return figures
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=2)
@@ -56,26 +92,32 @@ def main(argv=None) -> None:
     ap.add_argument("--size", default="64x224")
     ap.add_argument("--eval-videos", type=int, default=3, help="held-out videos (seeds 1000, 1001, …) per run")
     ap.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS))
+    ap.add_argument("--resume", type=Path, default=None,
+                    help="a log of an earlier run of this script: its finished runs are reused, not retrained")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     size = tuple(int(v) for v in args.size.split("x"))
-    figures, rows, per_run = {}, [], {}
+    header = f"long_ablation settings: steps={args.steps} size={args.size} eval_videos={args.eval_videos}"
+    print(header, flush=True)
+    done = read_log(args.resume, header) if args.resume else {}
+    title = (f"Ablation (Table 2 / 5 in miniature), corridor {args.size}, {args.steps} steps, {args.seeds} seeds, "
+             f"means over seeds of {args.eval_videos} held-out videos each")
+    per_run: dict = {}
     for variant in args.variants:
-        runs = [run(variant, seed, args.steps, size, args.eval_videos) for seed in range(args.seeds)]
+        for seed in range(args.seeds):
+            r = done.get((variant, seed))
+            if r is None:
+                r = {k: round(v, 4) for k, v in run(variant, seed, args.steps, size, args.eval_videos).items()}
+            else:
+                print(f"  {variant} seed {seed}: " + "  ".join(f"{k} {v:.4f}" for k, v in r.items()), flush=True)
+            per_run.setdefault(variant, []).append(r)
+            write_figures("ablation", summary(per_run, args.seeds, title))  # after every run: nothing is lost
+        runs = per_run[variant]
         mean = {k: statistics.mean(r[k] for r in runs) for k in runs[0]}
-        spread = {k: (max(r[k] for r in runs) - min(r[k] for r in runs)) / 2 for k in runs[0]}
-        rows.append((variant, mean, spread))
-        for k in ("abs_rel", "a1", "scale_std", "fitness", "minutes"):
-            figures[f"{variant} {k}"] = round(mean[k], 4)
-        per_run[variant] = [{k: round(v, 4) for k, v in r.items()} for r in runs]
-        print(f"{variant:<18} AbsRel {mean['abs_rel']:.4f} ±{spread['abs_rel']:.4f}  δ1 {mean['a1']:.4f}  "
+        half = (max(r["abs_rel"] for r in runs) - min(r["abs_rel"] for r in runs)) / 2
+        print(f"{variant:<18} AbsRel {mean['abs_rel']:.4f} ±{half:.4f}  δ1 {mean['a1']:.4f}  "
               f"scale std {mean['scale_std']:.4f}  fitness {mean['fitness']:.3f}  {mean['minutes']:.1f} min/run",
               flush=True)
-    figures["_meta"] = {"title": f"Ablation (Table 2 / 5 in miniature), corridor {args.size}, "
-                                 f"{args.steps} steps, {args.seeds} seeds, means over seeds of "
-                                 f"{args.eval_videos} held-out videos each",
-                        "details": per_run}
-    write_figures("ablation", figures)
 
 
 if __name__ == "__main__":

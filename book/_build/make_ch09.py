@@ -370,13 +370,16 @@ CLAIMS = [  # (claim, variant, compared with, metric, True if lower is better)
 if runs:
     mean = lambda v, m: float(np.mean([r[m] for r in runs[v]]))
     half = lambda v, m: (max(r[m] for r in runs[v]) - min(r[m] for r in runs[v])) / 2
-    print(f"{len(runs['full'])} seeds per variant")
+    print(f"seeds per variant: { {v: len(r) for v, r in runs.items()} }")
     for claim, a, b, m, lower in CLAIMS:
+        if not (runs.get(a) and runs.get(b)):
+            print(f"{claim:<34} not measured yet ({a if not runs.get(a) else b} has no runs)")
+            continue
         gap = mean(b, m) - mean(a, m) if lower else mean(a, m) - mean(b, m)
         noise = (half(a, m) + half(b, m)) / 2
         verdict = ("holds" if gap > noise else "same direction, within the seeds' spread") if gap > 0 else "does NOT hold"
         print(f"{claim:<34} {m:<9} {mean(a, m):.4f} vs {mean(b, m):.4f} (spread ±{noise:.4f}): {verdict}")
-    best = min(runs, key=lambda v: mean(v, "abs_rel"))
+    best = min((v for v in runs if runs[v]), key=lambda v: mean(v, "abs_rel"))
     print(f"best AbsRel: {best} ({mean(best, 'abs_rel'):.4f}); the paper's best is full")
 else:
     print("no per-run ablation record in benchmarks/results.json yet (run benchmarks/long_ablation.py)")
