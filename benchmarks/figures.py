@@ -23,3 +23,15 @@ def previous_figures(name: str) -> dict:
     old = json.loads(path.read_text()) if path.is_file() else {}
     old.pop("_meta", None)
     return old
+
+
+def previous_details(name: str) -> dict:
+    """The "details" of the last record of ``name``: outputs/bench/<name>.json's, else the
+    committed benchmarks/results.json's ({} if neither has any)."""
+    path = BENCH_DIR / f"{name}.json"
+    if path.is_file():
+        return json.loads(path.read_text()).get("_meta", {}).get("details", {})
+    results = Path(__file__).resolve().parent / "results.json"
+    if results.is_file():
+        return json.loads(results.read_text()).get("benchmarks", {}).get(name, {}).get("details", {})
+    return {}

@@ -9,7 +9,8 @@ mover comes close costs AbsRel by itself), so every run is scored on several hel
 outputs/bench/ablation.json with the means and every run's figures. This is long: 7 variants ×
 seeds × the budget (default 2 seeds × 800 steps at 64×224 ≈ 90 minutes on 2 cores; `make bench-long`).
 
-The JSON is rewritten after every run; `--resume LOG` reuses the runs a stopped run printed.
+The JSON is rewritten after every run; `--resume LOG` reuses the runs a stopped run printed, and
+a subset of `--variants` keeps the last record's other variants (same settings only).
 
 Usage: python benchmarks/long_ablation.py [--seeds 2] [--steps 800] [--eval-videos 3] [--variants full baseline ...]
        [--resume LOG]
@@ -26,7 +27,7 @@ from pathlib import Path
 
 import torch
 from scdepth_mini.objective import TABLE2_VARIANTS
-from figures import write_figures  # benchmarks/figures.py (the script's own folder)
+from figures import previous_details, write_figures  # benchmarks/figures.py (the script's own folder)
 from long_corridor import CORRIDOR  # the corridor recipe (size, lr, batch, frames), one version
 
 
@@ -74,14 +75,14 @@ def read_log(path: Path, header: str) -> dict:
     return done
 
 
-def summary(per_run: dict, seeds: int, title: str) -> dict:
+def summary(per_run: dict, seeds: int, title: str, header: str) -> dict:
     """Figures (means over seeds) of the variants with every seed done, plus every run under details."""
     figures = {}
     for variant, runs in per_run.items():
         if len(runs) == seeds:
             for k in ("abs_rel", "a1", "scale_std", "fitness", "minutes"):
                 figures[f"{variant} {k}"] = round(statistics.mean(r[k] for r in runs), 4)
-    figures["_meta"] = {"title": title, "details": per_run}
+    figures["_meta"] = {"title": title, "details": {"settings": header, "runs": per_run}}
     return figures
 
 
@@ -102,7 +103,9 @@ def main(argv=None) -> None:
     done = read_log(args.resume, header) if args.resume else {}
     title = (f"Ablation (Table 2 / 5 in miniature), corridor {args.size}, {args.steps} steps, {args.seeds} seeds, "
              f"means over seeds of {args.eval_videos} held-out videos each")
-    per_run: dict = {}
+    previous = previous_details("ablation")  # a subset of variants keeps the other variants' runs
+    per_run: dict = {v: r for v, r in previous.get("runs", {}).items()
+                     if previous.get("settings") == header and v not in args.variants}
     for variant in args.variants:
         for seed in range(args.seeds):
             r = done.get((variant, seed))
@@ -111,7 +114,7 @@ def main(argv=None) -> None:
             else:
                 print(f"  {variant} seed {seed}: " + "  ".join(f"{k} {v:.4f}" for k, v in r.items()), flush=True)
             per_run.setdefault(variant, []).append(r)
-            write_figures("ablation", summary(per_run, args.seeds, title))  # after every run: nothing is lost
+            write_figures("ablation", summary(per_run, args.seeds, title, header))  # after every run: nothing is lost
         runs = per_run[variant]
         mean = {k: statistics.mean(r[k] for r in runs) for k in runs[0]}
         half = (max(r["abs_rel"] for r in runs) - min(r["abs_rel"] for r in runs)) / 2

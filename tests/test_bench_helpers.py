@@ -36,3 +36,18 @@ def test_mover_share_puts_each_error_where_it_is():
     assert bound.mover_share(pred, gt, motion) == pytest.approx(0.0)
     pred[motion] = 20.0
     assert bound.mover_share(pred, gt, motion) == pytest.approx(0.5)
+
+
+def test_ablation_log_round_trip_and_settings_guard(tmp_path):
+    import long_ablation as abl
+    header = "long_ablation settings: steps=800 size=64x224 eval_videos=3"
+    r = {"abs_rel": 0.1409, "a1": 0.8373, "scale_std": 0.067, "fitness": 0.58, "minutes": 5.5}
+    line = "  full, NCC seed 1: " + "  ".join(f"{k} {v:.4f}" for k, v in r.items())  # as run() prints it
+    log = tmp_path / "a.log"
+    log.write_text(f"{header}\n{line}\nfull               AbsRel 0.1 ±0.0  δ1 0.8\n", encoding="utf-8")
+    assert abl.read_log(log, header) == {("full, NCC", 1): r}
+    with pytest.raises(SystemExit, match="steps=400"):
+        abl.read_log(log, header.replace("800", "400"))
+    fig = abl.summary({"full": [r, r], "full, NCC": [r]}, 2, "t", header)
+    assert fig["full abs_rel"] == 0.1409 and "full, NCC abs_rel" not in fig  # only variants with every seed
+    assert fig["_meta"]["details"] == {"settings": header, "runs": {"full": [r, r], "full, NCC": [r]}}

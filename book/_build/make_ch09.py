@@ -356,7 +356,7 @@ larger than the spread between seeds (half the max − min over seeds, averaged 
 """)
 
 code("""
-runs = results.get("ablation", {}).get("details")
+runs = results.get("ablation", {}).get("details", {}).get("runs")
 CLAIMS = [  # (claim, variant, compared with, metric, True if lower is better)
     ("L_G helps depth", "+L_G", "baseline", "abs_rel", True),
     ("M_s helps depth (on top of L_G)", "+L_G+M_s", "+L_G", "abs_rel", True),
