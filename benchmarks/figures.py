@@ -16,11 +16,16 @@ def write_figures(name: str, figures: dict, out: "Path | None" = None) -> Path:
     return out
 
 
+def _last_record(name: str) -> "dict | None":
+    """The last outputs/bench/<name>.json as written (None if there is none)."""
+    path = BENCH_DIR / f"{name}.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
 def previous_figures(name: str) -> dict:
     """The figures of the last outputs/bench/<name>.json (without "_meta"; {} if none): what a
     partial re-run (one scene, some chapters) merges its new figures into."""
-    path = BENCH_DIR / f"{name}.json"
-    old = json.loads(path.read_text()) if path.is_file() else {}
+    old = _last_record(name) or {}
     old.pop("_meta", None)
     return old
 
@@ -28,9 +33,9 @@ def previous_figures(name: str) -> dict:
 def previous_details(name: str) -> dict:
     """The "details" of the last record of ``name``: outputs/bench/<name>.json's, else the
     committed benchmarks/results.json's ({} if neither has any)."""
-    path = BENCH_DIR / f"{name}.json"
-    if path.is_file():
-        return json.loads(path.read_text()).get("_meta", {}).get("details", {})
+    record = _last_record(name)
+    if record is not None:
+        return record.get("_meta", {}).get("details", {})
     results = Path(__file__).resolve().parent / "results.json"
     if results.is_file():
         return json.loads(results.read_text()).get("benchmarks", {}).get(name, {}).get("details", {})

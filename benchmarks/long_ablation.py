@@ -31,11 +31,15 @@ from figures import previous_details, write_figures  # benchmarks/figures.py (th
 from long_corridor import CORRIDOR  # the corridor recipe (size, lr, batch, frames), one version
 
 
-ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = TABLE2_VARIANTS  # scdepth_mini.objective: Table 2's rows, then NCC and multi-scale
 
 
-RUN_LINE = re.compile(r"^  (?P<variant>.+) seed (?P<seed>\d+): (?P<figures>.+)$")  # what run() prints
+RUN_LINE = re.compile(r"^  (?P<variant>.+) seed (?P<seed>\d+): (?P<figures>.+)$")  # what run_line() prints
+
+
+def run_line(variant: str, seed: int, figures: dict) -> str:
+    """The log line of one finished run (read back by read_log)."""
+    return f"  {variant} seed {seed}: " + "  ".join(f"{k} {v:.4f}" for k, v in figures.items())
 
 
 def run(variant: str, seed: int, steps: int, size: tuple[int, int], eval_videos: int) -> dict:
@@ -53,7 +57,7 @@ def run(variant: str, seed: int, steps: int, size: tuple[int, int], eval_videos:
            "a1": statistics.mean(ev.errors["a1"] for ev in evs),
            "scale_std": statistics.mean(ev.scale_std for ev in evs),
            "fitness": statistics.mean(ev.consistency["fitness"] for ev in evs), "minutes": minutes}
-    print(f"  {variant} seed {seed}: " + "  ".join(f"{k} {v:.4f}" for k, v in out.items()), flush=True)
+    print(run_line(variant, seed, out), flush=True)
     return out
 
 
@@ -112,7 +116,7 @@ def main(argv=None) -> None:
             if r is None:
                 r = {k: round(v, 4) for k, v in run(variant, seed, args.steps, size, args.eval_videos).items()}
             else:
-                print(f"  {variant} seed {seed}: " + "  ".join(f"{k} {v:.4f}" for k, v in r.items()), flush=True)
+                print(run_line(variant, seed, r), flush=True)  # the new log is complete too
             per_run.setdefault(variant, []).append(r)
             write_figures("ablation", summary(per_run, args.seeds, title, header))  # after every run: nothing is lost
         runs = per_run[variant]

@@ -58,14 +58,16 @@ def train_supervised(steps: int, train_sequences: int, seed: int = 0):
 
 def score(depth_net, cfg, eval_videos: int) -> dict:
     """Mean AbsRel / δ1 (paper protocol) over held-out videos, and the mover's share of AbsRel."""
-    from scdepth_mini.data import images_to_tensor, render_sequence
-    from scdepth_mini.train import predict_depths, validate_depth
+    from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
+    from scdepth_mini.metrics import depth_errors
+    from scdepth_mini.train import predict_depths
     rows = []
     for k in range(eval_videos):
         seq = render_sequence(cfg.scene, 40, cfg.height, cfg.width, seed=1000 + k, num_moving=cfg.num_moving)
-        err = validate_depth(depth_net, seq)
-        rows.append((float(err["abs_rel"]), float(err["a1"]), mover_share(predict_depths(
-            depth_net, images_to_tensor(seq.images))[:, 0].numpy(), seq.depths, seq.motion_masks)))
+        pred = predict_depths(depth_net, images_to_tensor(seq.images))  # once, for both figures
+        err = depth_errors(torch.from_numpy(seq.depths)[:, None], pred, dataset=METRIC_DATASET[cfg.scene],
+                           protocol="paper")
+        rows.append((float(err.abs_rel), float(err.a1), mover_share(pred[:, 0].numpy(), seq.depths, seq.motion_masks)))
     return {"abs_rel": statistics.mean(r[0] for r in rows), "a1": statistics.mean(r[1] for r in rows),
             "abs_rel_seed1000": rows[0][0], "mover_share": statistics.mean(r[2] for r in rows)}
 
