@@ -379,6 +379,9 @@ if runs:
         noise = (half(a, m) + half(b, m)) / 2
         verdict = ("holds" if gap > noise else "same direction, within the seeds' spread") if gap > 0 else "does NOT hold"
         print(f"{claim:<34} {m:<9} {mean(a, m):.4f} vs {mean(b, m):.4f} (spread ±{noise:.4f}): {verdict}")
+    if runs.get("full") and runs.get("full, multi-scale"):  # the paper: multi-scale "two times longer"
+        print(f"multi-scale training time: {mean('full, multi-scale', 'minutes') / mean('full', 'minutes'):.2f}× "
+              "the single-scale run's (the paper: about 2×)")
     best = min((v for v in runs if runs[v]), key=lambda v: mean(v, "abs_rel"))
     print(f"best AbsRel: {best} ({mean(best, 'abs_rel'):.4f}); the paper's best is full")
 else:
