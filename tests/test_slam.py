@@ -150,7 +150,7 @@ class TestBundle:
         pts = scene_points(150, 5)
         poses = [pose(0, 0.02 * k, 0, [0.3 * k, 0, 0.2 * k]) for k in range(4)]
         world = Map()
-        ids = world.add_points(pts.copy(), np.zeros((150, 32), np.uint8), np.zeros(150, np.int64))
+        ids = world.add_points(pts.copy(), np.zeros((150, 32), np.uint8), np.zeros(150, np.int64), pts[:, 2])
         g = np.random.default_rng(6)
         for k, T in enumerate(poses):
             uv, ur, _ = observe(T, pts)
@@ -192,12 +192,35 @@ class TestTracking:
         f[0] = 1.0  # frame 0 fixes the map's scale
         depths = corridor.depths[:n] * f[:, None, None]
         plain = run_slam(corridor.images[:n], depths, corridor.K)
-        aligned = run_slam(corridor.images[:n], depths, corridor.K, config=TrackerConfig(align_depth_scale=True))
+        def aligned_run(change):
+            return run_slam(corridor.images[:n], depths, corridor.K,
+                            config=TrackerConfig(align_depth_scale=True, align_max_change=change))
+        aligned = aligned_run(np.inf)
         assert np.allclose(plain.depth_scale, 1.0)
         # the map asks each frame for 1 / f_i, the factor that brings its depth back to frame 0's scale
         assert np.abs(aligned.depth_scale[1:] * f[1:] - 1).max() < 0.01
+        # on fewer points (those seen at about the depth they were made at) a little less exactly
+        assert np.abs(aligned_run(0.1).depth_scale[1:] * f[1:] - 1).max() < 0.03
         gt = np.linalg.inv(corridor.T_w_c[0]) @ corridor.T_w_c[:n]
         assert ate(gt, aligned.T_w_c, "none") < 0.5 * ate(gt, plain.T_w_c, "none")
+
+    def test_depth_scale_alignment_ignores_a_distance_dependent_bias(self, corridor):
+        # the same error in every frame, but larger far away (D' = 10·(D/10)^0.8): the frames
+        # agree in scale, so nothing should be rescaled. Points made far and seen nearer compare
+        # two different errors: on all matched points the ratio drifts frame after frame; on
+        # points at about the depth they were made at it stays at 1
+        d = corridor.depths
+        biased = np.where(d > 0, 10.0 * (np.maximum(d, 1e-6) / 10.0) ** 0.8, 0.0)
+        def scales(change):
+            cfg = TrackerConfig(align_depth_scale=True, align_max_change=change)
+            return run_slam(corridor.images, biased, corridor.K, config=cfg).depth_scale
+        assert scales(np.inf)[-1] < 0.9
+        assert np.abs(np.log(scales(0.1))).max() < 0.07
+
+    @pytest.mark.parametrize("bad", [0, -0.1, True, "0.1", None])
+    def test_align_max_change_must_be_positive(self, bad):
+        with pytest.raises(ValueError, match="align_max_change"):
+            TrackerConfig(align_max_change=bad)
 
     def test_pose_guesses_are_used(self, corridor):
         n = 12

@@ -4,7 +4,8 @@ Pseudo-RGBD mapping (SC-Depth §5 with ORB-SLAM2's RGB-D rules, REFERENCE_FACTS 
 keyframe turns keypoints with depth straight into map points — no two-view triangulation —
 keeping every *close* one (depth < ``close_depth``) and at least the ``min_new`` nearest.
 
-Shapes: points (M,3) world; desc (M,32) uint8; octave (M,) int; keyframe poses T_c_w (4,4).
+Shapes: points (M,3) world; desc (M,32) uint8; octave (M,) int; made_depth (M,) metres (the
+depth each point had in the frame that made it); keyframe poses T_c_w (4,4).
 """
 from __future__ import annotations
 
@@ -38,15 +39,18 @@ class Map:
         self.desc = np.zeros((0, 32), np.uint8)
         self.octave = np.zeros(0, np.int64)
         self.n_obs = np.zeros(0, np.int64)  # keyframes observing each point
+        self.made_depth = np.zeros(0)  # depth of each point in the frame that made it
         self.keyframes: list[KeyFrame] = []
 
     def __len__(self) -> int:
         return len(self.points)
 
-    def add_points(self, points: np.ndarray, desc: np.ndarray, octave: np.ndarray) -> np.ndarray:
-        """Append (P,3) points; returns their new ids (P,)."""
+    def add_points(self, points: np.ndarray, desc: np.ndarray, octave: np.ndarray,
+                   made_depth: np.ndarray) -> np.ndarray:
+        """Append (P,3) points seen at depths ``made_depth`` (P,); returns their new ids (P,)."""
         start = len(self.points)
         self.points = np.concatenate([self.points, points])
+        self.made_depth = np.concatenate([self.made_depth, np.asarray(made_depth, np.float64)])
         self.desc = np.concatenate([self.desc, desc])
         self.octave = np.concatenate([self.octave, octave])
         self.n_obs = np.concatenate([self.n_obs, np.zeros(len(points), np.int64)])
@@ -89,6 +93,7 @@ def create_points(world: Map, frame: Frame, close_depth: float, min_new: int = M
     idx = new_point_candidates(frame, close_depth, min_new)
     if len(idx) == 0:
         return 0
-    ids = world.add_points(frame.backproject(idx), frame.feats.desc[idx], frame.feats.octave[idx])
+    ids = world.add_points(frame.backproject(idx), frame.feats.desc[idx], frame.feats.octave[idx],
+                           frame.depth_kp[idx])
     frame.map_ids[idx] = ids
     return len(idx)

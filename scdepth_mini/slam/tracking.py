@@ -48,14 +48,22 @@ class TrackerConfig:
     # new points: s = median(map depth / own depth) over the points matched against the last
     # frame (see map_depth_scale). An experiment for network depth whose scale wanders from
     # frame to frame; off = ORB-SLAM2, which trusts a sensor's depth. Off for network depth too:
-    # it helps on the room but hurts on the corridor, where a depth-dependent bias of the ratio
-    # compounds frame after frame (the map's scale drifts); see the issue notes
+    # it helps on the room's seed-1000 video (ATE 4.27 → 2.33 %) but not on the corridor's or
+    # the other room videos, where it is a wash (see the issue notes)
     align_depth_scale: bool = False
+    # ... measured only on points whose depth in this frame is within this fraction of the depth
+    # they were made at (inf: all matched points). A network's depth error depends on the
+    # distance; a point made far and seen near compares two different errors, and on all points
+    # that bias compounds through the map frame after frame (corridor: the scale drifts to 0.6)
+    align_max_change: float = 0.1
 
     def __post_init__(self):
         r = self.depth_edge_ratio
         if r is not None and (isinstance(r, bool) or not isinstance(r, (int, float)) or not r > 1 or r == float("inf")):
             raise ValueError(f"TrackerConfig.depth_edge_ratio: expected None or a finite number > 1, got {r!r}")
+        c = self.align_max_change
+        if isinstance(c, bool) or not isinstance(c, (int, float)) or not c > 0:
+            raise ValueError(f"TrackerConfig.align_max_change: expected a number > 0 (inf: no limit), got {c!r}")
 
 
 @dataclass(frozen=True)
@@ -128,7 +136,9 @@ class Tracker:
         frame.map_ids[m.kp_idx[res.inlier]] = m.point_idx[res.inlier]
         scale = 1.0
         if self.cfg.align_depth_scale:
-            scale = map_depth_scale(frame, res.T_c_w, self.map.points[m.point_idx[res.inlier]], m.kp_idx[res.inlier])
+            ids = m.point_idx[res.inlier]
+            scale = map_depth_scale(frame, res.T_c_w, self.map.points[ids], m.kp_idx[res.inlier],
+                                    self.map.made_depth[ids], self.cfg.align_max_change)
             frame.rescale_depth(scale, self.bf)
         local = np.setdiff1d(self.map.local_points(self.cfg.local_keyframes), frame.map_ids[frame.map_ids >= 0])
         m2 = self._search(frame, res.T_c_w, local, self.cfg.th_local, free=frame.map_ids < 0)
@@ -196,14 +206,18 @@ class Tracker:
 MIN_SCALE_POINTS = 20  # matched points with depth needed to measure a frame's depth scale
 
 
-def map_depth_scale(frame: Frame, T_c_w: np.ndarray, points: np.ndarray, kp_idx: np.ndarray) -> float:
+def map_depth_scale(frame: Frame, T_c_w: np.ndarray, points: np.ndarray, kp_idx: np.ndarray,
+                    made_depth: "np.ndarray | None" = None, max_change: float = np.inf) -> float:
     """How much the map says the frame's depth should be scaled: the median over matched
     keypoints ``kp_idx`` (M,) with depth of z_map / z_own, z_map = depth of their map
-    ``points`` (M,3) world in the camera ``T_c_w`` (4,4); 1.0 when fewer than
-    MIN_SCALE_POINTS pairs are usable."""
+    ``points`` (M,3) world in the camera ``T_c_w`` (4,4). With ``made_depth`` (M,), the
+    depths the points were made at, only points with |z_map / made_depth − 1| ≤ ``max_change``
+    count. 1.0 (leave the frame as it is) when fewer than MIN_SCALE_POINTS pairs are usable."""
     z_map = points @ T_c_w[2, :3] + T_c_w[2, 3]
     z_own = frame.depth_kp[kp_idx]
     ok = (z_own > 0) & (z_map > 0)
+    if made_depth is not None:
+        ok &= np.abs(z_map / np.where(made_depth > 0, made_depth, np.nan) - 1) <= max_change
     if ok.sum() < MIN_SCALE_POINTS:
         return 1.0
     return float(np.median(z_map[ok] / z_own[ok]))
