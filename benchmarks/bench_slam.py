@@ -6,7 +6,8 @@ Run from the repository root: ``python benchmarks/bench_slam.py [--frames 300] [
 (a subset of scenes replaces only their figures in the last outputs/bench/slam.json).
 Held-out sequences (seed 1000), corridor 128×416 and room 128×160, plus the PoseNet/SLAM
 ratio on 150-frame videos of seeds 1001-1003. Learned depth runs with the depth-edge filter
-(pseudo_rgbd.MODEL_DEPTH_EDGE_RATIO) and, for the full checkpoint, also without it. ATE is
+(pseudo_rgbd.MODEL_DEPTH_EDGE_RATIO) and local BA (MODEL_LOCAL_BA) and, for the full
+checkpoint, also without each of them. ATE is
 over the tracked frames, "% of the path" = RMSE / GT path length. Writes outputs/bench/slam.json.
 """
 from __future__ import annotations
@@ -89,6 +90,10 @@ def measure(scene: str, frames: int) -> dict:
             for init in ("motion", "posenet"):  # without the depth-edge filter (ORB-SLAM2's keypoint depth)
                 out.update(slam_figures(scene, seq, "model", init, ckpt, tag=f"full_{init}_no_edge_filter",
                                         config=tracker_config("model", depth_edge_ratio=None))[0])
+                figs = slam_figures(scene, seq, "model", init, ckpt, tag=f"full_{init}_no_ba",  # without local BA
+                                    config=tracker_config("model", local_ba=False))[0]
+                figs[f"full_{init}_no_ba_posenet_over_slam"] = alone / figs[f"full_{init}_no_ba_ate_sim3_pct"]
+                out.update(figs)
     figs, run = slam_figures(scene, seq, "none", "motion", tag="mono")
     err, length = tracked_ate(gt, run.result, align="sim3", segment=0)
     figs.update(mono_first_map_ate_sim3_pct=100 * err / length, mono_reinits=len(run.result.inits) - 1)
@@ -138,7 +143,8 @@ def main() -> None:
             "targets": {"corridor_gt_motion_ate_se3_pct": "≤ 1", "room_gt_motion_ate_se3_pct": "≤ 1",
                         "corridor_gt_motion_lost": "0", "room_gt_motion_lost": "0",
                         "corridor_gt_motion_fps": "≥ 20", "corridor_full_posenet_over_slam": "≥ 3",
-                        "room_full_posenet_over_slam": "≥ 3"}}
+                        "room_full_posenet_over_slam": "≥ 3", "corridor_full_posenet_over_slam_motion": "≥ 3",
+                        "room_full_posenet_over_slam_motion": "≥ 3"}}
     write_figures("slam", {**results, "_meta": meta}, args.out)
 
 

@@ -33,15 +33,21 @@ INITS = ("motion", "posenet")
 # where ORB corners concentrate: keypoints whose 3×3 depth neighbourhood spans more than 5 %
 # get no depth (2-dof edges). bench_slam measures the tracker with and without it.
 MODEL_DEPTH_EDGE_RATIO = 1.05
+# Network depth also gets the windowed local BA at every keyframe (ORB-SLAM2 always runs it):
+# a point made from one frame's predicted depth is refined by every keyframe that sees it.
+# Ground-truth depth does without: its points are already right and the BA's weak depth row
+# (the virtual baseline) lets them drift a little (bench_slam measures both ways).
+MODEL_LOCAL_BA = True
 
 
 def tracker_config(depth: str, **overrides) -> TrackerConfig:
     """The tracker's settings for a depth source: TrackerConfig's defaults (ORB-SLAM2's), plus
-    ``depth_edge_ratio = MODEL_DEPTH_EDGE_RATIO`` for network depth; ``overrides`` win."""
+    ``depth_edge_ratio = MODEL_DEPTH_EDGE_RATIO`` and ``local_ba = MODEL_LOCAL_BA`` for network
+    depth; ``overrides`` win."""
     if depth not in DEPTH_SOURCES:
         raise ValueError(f"depth: expected one of {DEPTH_SOURCES}, got {depth!r}")
-    edges = MODEL_DEPTH_EDGE_RATIO if depth == "model" else None
-    return replace(TrackerConfig(depth_edge_ratio=edges), **overrides)
+    model = {"depth_edge_ratio": MODEL_DEPTH_EDGE_RATIO, "local_ba": MODEL_LOCAL_BA} if depth == "model" else {}
+    return replace(TrackerConfig(), **{**model, **overrides})
 
 
 @dataclass(frozen=True)

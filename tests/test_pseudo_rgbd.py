@@ -12,7 +12,7 @@ from scdepth_mini.data import render_sequence
 from scdepth_mini.demo_model import shipped_checkpoint
 from scdepth_mini.geometry import pose_vec_to_mat
 from scdepth_mini.metrics.trajectory_io import read_trajectory
-from scdepth_mini.pseudo_rgbd import MODEL_DEPTH_EDGE_RATIO, chain, network_video, run_scene, tracker_config, trajectory_metrics
+from scdepth_mini.pseudo_rgbd import MODEL_DEPTH_EDGE_RATIO, MODEL_LOCAL_BA, chain, network_video, run_scene, tracker_config, trajectory_metrics
 from scdepth_mini.slam.tracking import TrackerConfig
 from scdepth_mini.train import load_checkpoint
 
@@ -87,10 +87,24 @@ def test_cli_slam_depth_edge_ratio_is_recorded(tmp_path, capsys):
         assert "--depth-edge-ratio: expected 0 (off) or a number > 1" in capsys.readouterr().err
 
 
-def test_tracker_config_filters_depth_edges_for_network_depth_only():
+def test_cli_slam_local_ba_defaults_by_depth_source(tmp_path):
+    out = tmp_path / "run"
+    tracker = lambda: json.loads((out / "metrics.json").read_text())["tracker"]  # noqa: E731
+    assert cli.main(["slam", "--frames", "4", "--out", str(out)]) == 0
+    assert tracker()["local_ba"] is False  # GT depth: off unless asked
+    assert cli.main(["slam", "--frames", "4", "--local-ba", "--out", str(out)]) == 0
+    assert tracker()["local_ba"] is True
+    assert cli.main(["slam", "--frames", "4", "--depth", "model", "--out", str(out)]) == 0
+    assert tracker()["local_ba"] is True  # network depth: on unless turned off
+    assert cli.main(["slam", "--frames", "4", "--depth", "model", "--no-local-ba", "--out", str(out)]) == 0
+    assert tracker()["local_ba"] is False
+
+
+def test_tracker_config_filters_depth_edges_and_runs_local_ba_for_network_depth_only():
     assert tracker_config("model").depth_edge_ratio == MODEL_DEPTH_EDGE_RATIO > 1
-    assert tracker_config("gt").depth_edge_ratio is None and tracker_config("none").depth_edge_ratio is None
-    assert tracker_config("model", depth_edge_ratio=None, local_ba=True) == TrackerConfig(local_ba=True)
+    assert tracker_config("model").local_ba is MODEL_LOCAL_BA is True
+    assert tracker_config("gt") == tracker_config("none") == TrackerConfig()  # ORB-SLAM2's settings as they are
+    assert tracker_config("model", depth_edge_ratio=None, local_ba=False) == TrackerConfig()
     with pytest.raises(ValueError, match="depth: expected one of"):
         tracker_config("lidar")
 

@@ -163,6 +163,23 @@ class TestBundle:
         assert before > 0.04 and after < 1e-5
         assert np.abs(world.points - pts).max() < 1e-4
 
+    def test_older_keyframes_hold_the_points_they_made(self):
+        # keyframes 0-1 saw the points with depth; the window (2-4, 2 fixed) sees them without
+        # (2-dof edges): on its own the window is a monocular problem whose scale is free, so
+        # only the older keyframes, taking part as fixed poses, pin the solution to the truth
+        pts = scene_points(150, 7)
+        poses = [pose(0, 0.02 * k, 0, [0.3 * k, 0, 0.2 * k]) for k in range(5)]
+        world = Map()
+        ids = world.add_points(pts.copy(), np.zeros((150, 32), np.uint8), np.zeros(150, np.int64), pts[:, 2])
+        for k, T in enumerate(poses):
+            uv, ur, _ = observe(T, pts, with_depth=k < 2)
+            T_start = T if k < 3 else pose(0.004, 0.02 * k, -0.003, [0.3 * k + 0.08, 0.03, 0.2 * k - 0.05])
+            world.keyframes.append(KeyFrame(k, T_start, ids, uv, ur, np.ones(150)))
+        world.points = world.points * 1.05  # the points start 5 % too far from the origin
+        local_bundle_adjustment(world, K, BF, window=3)
+        assert max(np.abs(kf.T_c_w - T).max() for kf, T in zip(world.keyframes, poses)) < 1e-5
+        assert np.abs(world.points - pts).max() < 1e-4
+
 
 @pytest.fixture(scope="module")
 def corridor():

@@ -432,8 +432,10 @@ md("""
 >   initialisation from one depth frame, constant-velocity or caller-given pose prediction,
 >   search by projection against the last frame (radius 15) and a local map of recent
 >   keyframes (radius 3), pose-only optimisation with Huber (7.815 / 5.991), 4 rounds,
->   re-classification, keyframe rules, new points from depth, an optional windowed local BA
->   (`TrackerConfig(local_ba=True)`, off by default). Dropped: loop closing,
+>   re-classification, keyframe rules, new points from depth, a windowed local BA at every
+>   keyframe (with the older keyframes that see its points held fixed, as ORB-SLAM2 does);
+>   on for network depth, off for ground-truth depth (`TrackerConfig.local_ba`;
+>   `benchmarks/bench_slam.py` measures both). Dropped: loop closing,
 >   relocalisation and the bag-of-words place recognition (the paper's Fig. 8 shows loop
 >   closing matters on KITTI 05/09; our videos have no loops), the covisibility graph and
 >   the separate local-mapping thread. A lost frame re-initialises from its own depth.

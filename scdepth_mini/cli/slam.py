@@ -7,6 +7,7 @@ writes both trajectory formats, metrics.json, frames.json, the map and two plots
 """
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 
@@ -32,7 +33,8 @@ def add(sub) -> None:
     p.add_argument("--seed", type=non_negative_int, default=1000, help="scene seed (default 1000, held out)")
     p.add_argument("--size", type=parse_size, default=None, metavar="HxW", help="default: the scene's size")
     p.add_argument("--features", type=int, default=2000, help="ORB features per frame (default 2000)")
-    p.add_argument("--local-ba", action="store_true", help="windowed local bundle adjustment at keyframes")
+    p.add_argument("--local-ba", action=argparse.BooleanOptionalAction, default=None,
+                   help="windowed local bundle adjustment at keyframes (default: on for --depth model, off otherwise)")
     p.add_argument("--depth-edge-ratio", type=_edge_ratio, default=None, metavar="R",
                    help="keypoints whose 3x3 depth neighbourhood spans a ratio max/min above R get no depth "
                         "(default: 1.05 for --depth model, 0 otherwise; 0 keeps every depth, as ORB-SLAM2)")
@@ -42,7 +44,6 @@ def add(sub) -> None:
 
 def _edge_ratio(text: str) -> float:
     """0 (off) or a finite number > 1."""
-    import argparse
     try:
         value = float(text)
     except ValueError:
@@ -60,7 +61,8 @@ def _slam(args) -> int:
         print(f"scdepth-mini slam: error: argument --frames: expected at least 3, got {frames}", file=sys.stderr)
         return 2
     edges = {} if args.depth_edge_ratio is None else {"depth_edge_ratio": args.depth_edge_ratio or None}
-    cfg = tracker_config(args.depth, local_ba=args.local_ba, **edges)
+    ba = {} if args.local_ba is None else {"local_ba": args.local_ba}
+    cfg = tracker_config(args.depth, **edges, **ba)
     try:
         run = run_scene(args.scene, args.depth, args.init, frames=frames, seed=args.seed, size=args.size,
                         checkpoint=args.checkpoint, n_features=args.features, config=cfg, progress=True)

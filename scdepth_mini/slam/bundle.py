@@ -7,11 +7,19 @@ anchors the gauge); points are free. Levenberg–Marquardt with analytic Jacobia
 eliminates the points first (their 3×3 blocks are independent: the Schur complement), so
 the dense system left is only 6·(K−1) wide.
 
-Status: off by default (``TrackerConfig.local_ba``). On exact data it recovers perturbed
-poses and points (tests/test_slam.py), but on the rendered scenes with GT depth it currently
-makes the trajectory WORSE (room, 100 frames, static: ATE 0.68 % → 6.5 % of the path) while
-lowering the reprojection cost — some observations that pass the χ² gate (keypoints on depth
-edges, wrong matches) pull the window apart. Finding which is open work.
+Older keyframes that observe the window's points take part as fixed poses (ORB-SLAM2's
+"fixed keyframes" of its local BA): a point's first observation, the one with the depth it
+was made from, stays in the problem even after its keyframe has left the window. Without
+them the window's points keep only the observations inside it, and since the depth row of
+the residual is weak (Δu_R = bf·Δz/z², under a pixel for a 10 % depth error at this
+library's virtual baseline) the window drifts almost like a monocular one (room seed 1000, 300 frames, GT depth,
+5-keyframe window: ATE 0.84 % without BA, 3.26 % with the window alone, 1.14 % with the
+older keyframes).
+
+Status: on for network depth (``pseudo_rgbd.tracker_config("model")``, where it lowers
+the ATE on every benchmark video; see bench_slam), off by default otherwise
+(``TrackerConfig.local_ba``): with ground-truth depth the points are right from the start
+and the BA can only let them drift a little.
 
 Shapes: poses T_c_w (K,4,4); points (P,3) world; observations (E,) of (keyframe, point).
 """
@@ -25,10 +33,12 @@ from scdepth_mini.slam.optimize import (CHI2_2DOF, CHI2_3DOF, apply_update, chi2
 
 
 
-def _edges(kfs: "list[KeyFrame]"):
-    """Stack the keyframes' observations: kf index (E,), point id (E,), uv (E,2), ur (E,), s2 (E,)."""
-    kf_of = np.concatenate([np.full(len(kf.point_ids), k) for k, kf in enumerate(kfs)])
-    cat = lambda name: np.concatenate([getattr(kf, name) for kf in kfs])  # noqa: E731
+def _edges(kfs: "list[KeyFrame]", points: np.ndarray):
+    """Stack the keyframes' observations of the map points ``points`` (sorted ids): kf index
+    (E,), point id (E,), uv (E,2), ur (E,), s2 (E,)."""
+    keep = [np.isin(kf.point_ids, points) for kf in kfs]
+    kf_of = np.concatenate([np.full(int(m.sum()), k) for k, m in enumerate(keep)])
+    cat = lambda name: np.concatenate([getattr(kf, name)[m] for kf, m in zip(kfs, keep)])  # noqa: E731
     return kf_of, cat("point_ids"), cat("obs_uv"), cat("obs_ur"), cat("inv_sigma2")
 
 
@@ -52,11 +62,12 @@ class _Problem:
         return e, J_pose, J_pt
 
 
-def _schur_step(prob: _Problem, e, J_pose, J_pt, w, n_free: int, n_pts: int, lam: float):
-    """Solve the damped normal equations by eliminating the points (3×3 blocks) first."""
-    free = prob.kf_of > 0
+def _schur_step(prob: _Problem, e, J_pose, J_pt, w, n_fixed: int, n_free: int, n_pts: int, lam: float):
+    """Solve the damped normal equations by eliminating the points (3×3 blocks) first; the
+    first ``n_fixed`` poses are held."""
+    free = prob.kf_of >= n_fixed
     J_pose = J_pose * free[:, None, None]
-    col = np.clip(prob.kf_of - 1, 0, None)
+    col = np.clip(prob.kf_of - n_fixed, 0, None)
     Hpp = np.zeros((n_free, 6, n_free, 6))
     np.add.at(Hpp, (col, slice(None), col), np.einsum("e,eki,ekj->eij", w, J_pose, J_pose))
     Hpp = Hpp.reshape(6 * n_free, 6 * n_free)
@@ -86,22 +97,27 @@ def _cost(prob, poses, pts, w):
 
 def local_bundle_adjustment(world: Map, K: np.ndarray, bf: float, window: int = 5, iterations: int = 10) -> float:
     """Refine the last ``window`` keyframes (oldest fixed) and their points in ``world`` in
-    place by Levenberg–Marquardt with IRLS Huber weights; returns the final weighted cost."""
+    place by Levenberg–Marquardt with IRLS Huber weights; returns the final weighted cost.
+    Older keyframes that observe those points take part as fixed poses (ORB-SLAM2's fixed
+    keyframes of the local BA): they keep each point tied to the depth it was made from."""
     kfs = world.keyframes[-window:]
     if len(kfs) < 2:
         return 0.0
-    kf_of, pid, uv, ur, s2 = _edges(kfs)
-    points, local_pt = np.unique(pid, return_inverse=True)
+    points = np.unique(np.concatenate([kf.point_ids for kf in kfs]))
+    older = [kf for kf in world.keyframes[:-window] if np.isin(kf.point_ids, points).any()]
+    n_fixed = len(older) + 1
+    kf_of, pid, uv, ur, s2 = _edges(older + kfs, points)
+    local_pt = np.searchsorted(points, pid)
     prob = _Problem(kf_of, local_pt, uv, ur, s2, K, bf)
-    poses, pts = [kf.T_c_w for kf in kfs], world.points[points].copy()
+    poses, pts = [kf.T_c_w for kf in older + kfs], world.points[points].copy()
     delta2 = np.where(ur >= 0, CHI2_3DOF, CHI2_2DOF)
     lam, cost = 1e-3, 0.0
     for _ in range(iterations):
         e, J_pose, J_pt = prob.evaluate(poses, pts)
         w = s2 * huber_weight(chi2_of(e, s2), delta2)
         cost = float((w * (e**2).sum(1)).sum())
-        dp, dx = _schur_step(prob, e, J_pose, J_pt, w, len(kfs) - 1, len(points), lam)
-        new_poses = [poses[0]] + [apply_update(T, d) for T, d in zip(poses[1:], dp)]
+        dp, dx = _schur_step(prob, e, J_pose, J_pt, w, n_fixed, len(kfs) - 1, len(points), lam)
+        new_poses = poses[:n_fixed] + [apply_update(T, d) for T, d in zip(poses[n_fixed:], dp)]
         new_cost = _cost(prob, new_poses, pts + dx, w)
         if new_cost < cost:
             poses, pts, lam = new_poses, pts + dx, max(lam / 10, 1e-7)
@@ -113,5 +129,5 @@ def local_bundle_adjustment(world: Map, K: np.ndarray, bf: float, window: int = 
             lam *= 10
     world.points[points] = pts
     world.keyframes[-len(kfs):] = [KeyFrame(kf.index, T, kf.point_ids, kf.obs_uv, kf.obs_ur, kf.inv_sigma2)
-                                   for kf, T in zip(kfs, poses)]
+                                   for kf, T in zip(kfs, poses[len(older):])]
     return cost

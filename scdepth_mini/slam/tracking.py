@@ -39,7 +39,7 @@ class TrackerConfig:
     close_tracked_min: int = 100  # ... or fewer close points tracked than this
     close_untracked_min: int = 70  # ... while more close points than this could be added
     local_ba: bool = False  # windowed local bundle adjustment after each new keyframe
-    ba_window: int = 5  # keyframes in the window (the oldest is fixed)
+    ba_window: int = 8  # keyframes in the window (the oldest is fixed; ORB-SLAM2 takes every covisible one)
     min_new_points: int = 300  # a keyframe adds all close points, at least this many (ORB-SLAM2: 100)
     # keypoints whose 3×3 neighbourhood spans a depth ratio above this get no depth (None: keep
     # all, as ORB-SLAM2; pseudo_rgbd sets 1.05 for network depth); see slam.frame.keypoint_depth
