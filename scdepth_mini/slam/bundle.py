@@ -12,12 +12,12 @@ Older keyframes that observe the window's points take part as fixed poses (ORB-S
 was made from, stays in the problem even after its keyframe has left the window. Without
 them the window's points keep only the observations inside it, and since the depth row of
 the residual is weak (Δu_R = bf·Δz/z², under a pixel for a 10 % depth error at this
-library's virtual baseline) the window drifts almost like a monocular one (room seed 1000, 300 frames, GT depth,
-5-keyframe window: ATE 0.84 % without BA, 3.26 % with the window alone, 1.14 % with the
-older keyframes).
+library's virtual baseline) the window drifts almost like a monocular one (room seed 1000,
+300 frames, GT depth, 5-keyframe window: ATE 0.84 % without BA, 3.26 % with the window
+alone, 1.14 % with the older keyframes).
 
-Status: on for network depth (``pseudo_rgbd.tracker_config("model")``, where it lowers
-the ATE on every benchmark video; see bench_slam), off by default otherwise
+Status: on for network depth (``pseudo_rgbd.tracker_config("model")``; bench_slam's
+``*_no_ba`` rows show what it gains there), off by default otherwise
 (``TrackerConfig.local_ba``): with ground-truth depth the points are right from the start
 and the BA can only let them drift a little.
 
