@@ -48,8 +48,8 @@ class TrackerConfig:
     # new points: s = median(map depth / own depth) over the points matched against the last
     # frame (see map_depth_scale). An experiment for network depth whose scale wanders from
     # frame to frame; off = ORB-SLAM2, which trusts a sensor's depth. Off for network depth too:
-    # it helps on the room's seed-1000 video (ATE 4.27 → 2.33 %) but not on the corridor's or
-    # the other room videos, where it is a wash (see the issue notes)
+    # on top of the local BA it helps the room (seed 1000: PoseNet-alone/SLAM 2.9× → 4.0×) but
+    # hurts the corridor (5.1× → 3.5×); without the BA it is a wash on most videos (issue notes)
     align_depth_scale: bool = False
     # ... measured only on points whose depth in this frame is within this fraction of the depth
     # they were made at (inf: all matched points). A network's depth error depends on the
