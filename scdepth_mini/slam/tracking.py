@@ -207,17 +207,16 @@ MIN_SCALE_POINTS = 20  # matched points with depth needed to measure a frame's d
 
 
 def map_depth_scale(frame: Frame, T_c_w: np.ndarray, points: np.ndarray, kp_idx: np.ndarray,
-                    made_depth: "np.ndarray | None" = None, max_change: float = np.inf) -> float:
+                    made_depth: np.ndarray, max_change: float) -> float:
     """How much the map says the frame's depth should be scaled: the median over matched
     keypoints ``kp_idx`` (M,) with depth of z_map / z_own, z_map = depth of their map
-    ``points`` (M,3) world in the camera ``T_c_w`` (4,4). With ``made_depth`` (M,), the
-    depths the points were made at, only points with |z_map / made_depth − 1| ≤ ``max_change``
-    count. 1.0 (leave the frame as it is) when fewer than MIN_SCALE_POINTS pairs are usable."""
+    ``points`` (M,3) world in the camera ``T_c_w`` (4,4), counting only points whose z_map is
+    within ``max_change`` (a fraction; inf: all) of ``made_depth`` (M,), the depth they were
+    made at. 1.0 (leave the frame as it is) when fewer than MIN_SCALE_POINTS pairs are usable."""
     z_map = points @ T_c_w[2, :3] + T_c_w[2, 3]
     z_own = frame.depth_kp[kp_idx]
-    ok = (z_own > 0) & (z_map > 0)
-    if made_depth is not None:
-        ok &= np.abs(z_map / np.where(made_depth > 0, made_depth, np.nan) - 1) <= max_change
+    changed = np.abs(z_map / np.where(made_depth > 0, made_depth, np.nan) - 1)
+    ok = (z_own > 0) & (z_map > 0) & (changed <= max_change)
     if ok.sum() < MIN_SCALE_POINTS:
         return 1.0
     return float(np.median(z_map[ok] / z_own[ok]))
