@@ -2,8 +2,13 @@
 
 Trains the tiny DepthNet/PoseNet with the settings below, evaluates on the held-out
 sequence (seed 1000, 40 frames; paper protocol, median scaling) and reports AbsRel, δ1,
-scale consistency, Table 5 fitness and the wall time. Writes outputs/bench/corridor.json.
-Usage: python benchmarks/long_corridor.py [--steps 1500]
+scale consistency, Table 5 fitness and the wall time (rendering and evaluation included),
+plus the mean AbsRel / δ1 over three held-out videos (seeds 1000-1002, as the bounds of
+long_supervised_bound.py are scored). The 300 training frames come from ten layouts of
+30 frames (``--train-sequences``): the same rendering cost as one layout of 300, and on
+three held-out videos 0.129 against 0.137 mean AbsRel at 800 steps (probe, seed 0).
+Writes outputs/bench/corridor.json.
+Usage: python benchmarks/long_corridor.py [--steps 1500] [--train-sequences 10]
 """
 from __future__ import annotations
 
@@ -20,26 +25,32 @@ ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, val_frames=40, val_every=0)
 
 
-def corridor_run(steps: int) -> dict:
+def corridor_run(steps: int, train_sequences: int) -> dict:
     from scdepth_mini.evaluate import evaluate_networks
     from scdepth_mini.train import TrainConfig, train
-    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps})
+    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "train_sequences": train_sequences})
     t0 = time.perf_counter()
     res = train(cfg, progress=True)
-    minutes = (time.perf_counter() - t0) / 60
     ev = evaluate_networks(res.depth_net, res.pose_net, cfg, frames=40, seed=1000)
+    minutes = (time.perf_counter() - t0) / 60  # the budget covers the run and its evaluation
+    more = [evaluate_networks(res.depth_net, res.pose_net, cfg, frames=40, seed=seed).errors for seed in (1001, 1002)]
+    videos = [ev.errors, *more]
     return {"corridor_abs_rel": round(ev.errors["abs_rel"], 4), "corridor_a1": round(ev.errors["a1"], 4),
             "corridor_scale_std": round(ev.scale_std, 4), "corridor_fitness": round(ev.consistency["fitness"], 4),
             "corridor_minutes": round(minutes, 2),
-            "corridor_setting": f"{cfg.height}x{cfg.width}, tiny, {steps} steps, lr {cfg.lr}, batch {cfg.batch_size}"}
+            "corridor_abs_rel_3_videos": round(sum(e["abs_rel"] for e in videos) / 3, 4),
+            "corridor_a1_3_videos": round(sum(e["a1"] for e in videos) / 3, 4),
+            "corridor_setting": f"{cfg.height}x{cfg.width}, tiny, {steps} steps, lr {cfg.lr}, batch {cfg.batch_size}, "
+                                f"{cfg.train_frames} frames from {train_sequences} layout(s)"}
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=1500)
+    ap.add_argument("--train-sequences", type=int, default=10, help="training layouts (frames split over them)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
-    figures = corridor_run(args.steps)
+    figures = corridor_run(args.steps, args.train_sequences)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"}}

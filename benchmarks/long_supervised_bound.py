@@ -1,4 +1,4 @@
-"""What the corridor recipe's DepthNet reaches when it is *given* the true depth (a bound).
+"""What the corridor recipe's DepthNet reaches when it is *given* the true depth or poses (bounds).
 
 Self-supervised training can only approach what the same network, size, data and step budget
 learn from ground-truth depth. This trains DepthNet alone with the scale-invariant log loss of
@@ -9,7 +9,13 @@ recipe's snippets (their augmented target frames and depths), then scores it exa
 Besides the mean it splits each video's AbsRel into the share from pixels on the moving
 object and the rest (the mover is what self-supervision gets wrong; supervision does not).
 
+Second bound: the full self-supervised objective with the *true* ego-motion
+(``TrainConfig.pose_source="gt"``; PoseNet is not used), i.e. what the photometric signal
+gives DepthNet when the pose is perfect. The gap between it and the PoseNet run is what pose
+errors cost; the gap between it and the supervised row is what the photometric loss cost.
+
 Usage: python benchmarks/long_supervised_bound.py [--steps 1500] [--train-sequences 1 10] [--eval-videos 3]
+           [--no-gt-poses]
 Writes outputs/bench/supervised_bound.json. A diagnostic, not a method of the paper.
 """
 from __future__ import annotations
@@ -56,6 +62,15 @@ def train_supervised(steps: int, train_sequences: int, seed: int = 0):
     return depth_net.eval(), cfg, (time.perf_counter() - t0) / 60
 
 
+def train_gt_poses(steps: int, train_sequences: int, seed: int = 0):
+    """The full objective (corridor recipe) with the snippets' true poses; (net, cfg, minutes)."""
+    from scdepth_mini.train import TrainConfig, train
+    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "seed": seed,
+                                             "train_sequences": train_sequences, "pose_source": "gt"})
+    res = train(cfg, progress=False)
+    return res.depth_net, cfg, res.seconds / 60
+
+
 def score(depth_net, cfg, eval_videos: int) -> dict:
     """Mean AbsRel / δ1 (paper protocol) over held-out videos, and the mover's share of AbsRel."""
     from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
@@ -88,16 +103,19 @@ def main(argv=None) -> None:
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--train-sequences", type=int, nargs="+", default=[1, 10])
     ap.add_argument("--eval-videos", type=int, default=3)
+    ap.add_argument("--no-gt-poses", action="store_true", help="skip the self-supervised runs on true poses")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures = {}
-    for n in args.train_sequences:
-        net, cfg, minutes = train_supervised(args.steps, n)
-        row = {**score(net, cfg, args.eval_videos), "minutes": minutes}
-        print(f"supervised, {n} training layout(s): " + "  ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
-        figures.update({f"supervised {n} layouts {k}": round(v, 4) for k, v in row.items()})
-    figures["_meta"] = {"title": f"Supervised bound: corridor recipe's DepthNet on GT depth, {args.steps} steps, "
-                                 f"means over {args.eval_videos} held-out videos"}
+    kinds = [("supervised", train_supervised)] + ([] if args.no_gt_poses else [("gt poses", train_gt_poses)])
+    for kind, trainer in kinds:
+        for n in args.train_sequences:
+            net, cfg, minutes = trainer(args.steps, n)
+            row = {**score(net, cfg, args.eval_videos), "minutes": minutes}
+            print(f"{kind}, {n} training layout(s): " + "  ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
+            figures.update({f"{kind} {n} layouts {k}": round(v, 4) for k, v in row.items()})
+    figures["_meta"] = {"title": f"Bounds: corridor recipe's DepthNet on GT depth (supervised) or with GT poses "
+                                 f"(self-supervised), {args.steps} steps, means over {args.eval_videos} held-out videos"}
     write_figures("supervised_bound", figures)
 
 

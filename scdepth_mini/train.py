@@ -22,13 +22,24 @@ import scdepth_mini.checkpoint as ckpt
 import scdepth_mini.distributed as distributed
 from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, normalize, render_sequence
 from scdepth_mini.data.rectify import derotate, video_rotations
+from scdepth_mini.data.scenes import MAX_DEPTH
 from scdepth_mini.data.snippets import SnippetDataset, collate
-from scdepth_mini.geometry import pose_vec_to_mat
+from scdepth_mini.geometry import inverse_pose, pose_vec_to_mat
 from scdepth_mini.objective import LossConfig, snippet_loss
 from scdepth_mini.metrics import depth_errors
 from scdepth_mini.models import DepthNet, PoseNet
 
 CHECKPOINT_VERSION = 1
+# where the warps' poses come from: PoseNet, or (a diagnostic, "what if ego-motion were perfect")
+# the snippet's ground-truth T_src_tgt with its translation in units of half the scene's depth
+# cap (40 m corridor, 5 m room). In metres the first warps see ~50× too much parallax for
+# DepthNet's initial ~0.2 and it runs to its 100 cap and stays there (measured on the corridor).
+POSE_SOURCES = ("net", "gt")
+
+
+def gt_pose_unit(scene: str) -> float:
+    """Metres per translation unit of ``pose_source="gt"`` runs (their depth comes out in it)."""
+    return MAX_DEPTH[scene] / 2
 
 
 @dataclass(frozen=True)
@@ -49,6 +60,7 @@ class TrainConfig:
     steps: int = 200                 # optimiser steps in total
     augment: bool = True             # flip + scale + crop (the release's augmentation)
     rectify: "str | None" = None     # weak rectification of the sources: None | "orb" | "gt" (Table 4 "WR")
+    pose_source: str = "net"         # "net": PoseNet (the method); "gt": the true poses (a diagnostic)
     loss: LossConfig = field(default_factory=LossConfig)
     val_every: int = 100             # steps between validations (0: only at the end)
     checkpoint_every: int = 0        # steps between checkpoints (0: only at the end)
@@ -69,6 +81,8 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.lr: expected a positive float, got {self.lr!r}")
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
+        if self.pose_source not in POSE_SOURCES:
+            raise ValueError(f"TrainConfig.pose_source: expected one of {list(POSE_SOURCES)}, got {self.pose_source!r}")
         if self.device not in ("cpu", "cuda", "auto"):
             raise ValueError(f"TrainConfig.device: expected 'cpu', 'cuda' or 'auto', got {self.device!r}")
 
@@ -203,16 +217,19 @@ class SnippetModel(torch.nn.Module):
 
     forward(img_tgt (B,3,H,W), imgs_src list of (B,3,H,W), normalised) → (depth_tgt,
     depths_src, poses, poses_inv): DepthNet on every frame, PoseNet both ways per source,
-    each call separate as in the release (BatchNorm statistics per frame).
+    each call separate as in the release (BatchNorm statistics per frame). With
+    ``pose_net=None`` (``pose_source="gt"``) poses and poses_inv are None.
     """
 
-    def __init__(self, depth_net: DepthNet, pose_net: PoseNet):
+    def __init__(self, depth_net: DepthNet, pose_net: "PoseNet | None"):
         super().__init__()
         self.depth_net, self.pose_net = depth_net, pose_net
 
     def forward(self, img_tgt, imgs_src):
         depth_tgt = self.depth_net(img_tgt)
         depths_src = [self.depth_net(src) for src in imgs_src]
+        if self.pose_net is None:
+            return depth_tgt, depths_src, None, None
         poses = [self.pose_net(img_tgt, src) for src in imgs_src]      # T_src_tgt
         poses_inv = [self.pose_net(src, img_tgt) for src in imgs_src]  # T_tgt_src (a second pass)
         return depth_tgt, depths_src, poses, poses_inv
@@ -223,6 +240,11 @@ def train_step(model, batch, cfg: TrainConfig, optimizer, device) -> dict:
     img_tgt = normalize(batch.img_tgt.to(device))
     srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
     depth_tgt, depths_src, poses, poses_inv = model(img_tgt, srcs)
+    if poses is None:  # pose_source "gt": the snippet's true T_src_tgt (B,S,4,4), scaled, and its inverse
+        T = batch.T_src_tgt.clone()
+        T[..., :3, 3] /= gt_pose_unit(cfg.scene)
+        poses = [T[:, s].to(device) for s in range(len(srcs))]
+        poses_inv = [inverse_pose(P) for P in poses]
     content = None if batch.content_src is None else [batch.content_src[:, s].to(device) for s in range(len(srcs))]
     terms = snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), cfg.loss,
                          content)
@@ -247,6 +269,9 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
     ``out_dir``: where checkpoints go (``step_XXXXXX.pt`` and ``last.pt``); ``resume``: a
     checkpoint to continue from (its config must match ``cfg`` except ``steps``). Under
     torchrun each process trains on its slice of every batch; rank 0 validates and saves.
+    With ``cfg.pose_source == "gt"`` the warps use the snippets' true poses: PoseNet is not
+    run and keeps its initial weights, and DepthNet learns depth in units of
+    :func:`gt_pose_unit` metres.
     """
     world, device = distributed.setup(resolve_device(cfg.device))
     depth_net, pose_net = build_networks(cfg, device)
@@ -255,7 +280,7 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
     start, history, validation = 0, [], []
     if resume is not None:
         start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer)
-    model = distributed.wrap(SnippetModel(depth_net, pose_net), world, device)
+    model = distributed.wrap(SnippetModel(depth_net, pose_net if cfg.pose_source == "net" else None), world, device)
     data, val_seq = datasets(cfg)
     out = Path(out_dir) if out_dir is not None and world.is_main else None
     t0, last = time.perf_counter(), None

@@ -24,6 +24,8 @@ def test_config_checks_and_presets():
         TrainConfig(height=100)
     with pytest.raises(ValueError, match="TrainConfig.scene: expected one of"):
         TrainConfig(scene="kitti")
+    with pytest.raises(ValueError, match=r"TrainConfig.pose_source: expected one of \['net', 'gt'\], got 'orb'"):
+        TrainConfig(pose_source="orb")
     cfg = tiny()
     assert TrainConfig.from_dict(cfg.to_dict()) == cfg
 
@@ -69,10 +71,11 @@ def test_cuda_without_gpu_is_a_clear_error():
 def test_cli_train_then_eval(tmp_path, capsys):
     from scdepth_mini import cli
     args = ["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "2",
-            "--no-geometry", "--ncc", "--seed", "1"]
+            "--no-geometry", "--ncc", "--seed", "1", "--pose-source", "gt"]
     assert cli.main(args) == 0
     _, _, cfg = load_checkpoint(tmp_path / "last.pt")
     assert cfg.loss.w_geometry == 0 and cfg.loss.structure == "ncc" and cfg.steps == 2 and cfg.seed == 1
+    assert cfg.pose_source == "gt"
     assert "abs_rel" in capsys.readouterr().out
     out_json = tmp_path / "eval.json"
     assert cli.main(["eval", "--checkpoint", str(tmp_path / "last.pt"), "--frames", "4", "--json", str(out_json)]) == 0
@@ -81,3 +84,33 @@ def test_cli_train_then_eval(tmp_path, capsys):
     assert 0 < figures["abs_rel"] < 10 and 0 <= figures["a1"] <= 1 and figures["frames"] == 4
     assert cli.main(["train", "--out", str(tmp_path), "--size", "50x96"]) == 2
     assert "multiple of 32" in capsys.readouterr().err
+
+
+def test_gt_pose_source_warps_with_the_true_poses():
+    """pose_source="gt": step 0's loss is Eq. 1 with the snippet's true T_src_tgt (not PoseNet's),
+    its translation in units of half the depth cap (80 m / 2 on the corridor), and PoseNet is
+    never run, so it keeps its initial weights."""
+    from scdepth_mini.data import normalize
+    from scdepth_mini.data.snippets import collate
+    from scdepth_mini.geometry import inverse_pose
+    from scdepth_mini.objective import snippet_loss
+    from scdepth_mini.train import build_networks, datasets, gt_pose_unit
+    cfg = tiny(pose_source="gt", steps=2)
+    depth_net, pose_net = build_networks(cfg, torch.device("cpu"))
+    initial_pose = weights(pose_net)
+    data, _ = datasets(cfg)
+    batch = collate([data[i] for i in batch_indices(len(data), cfg.batch_size, cfg.seed, 0)])
+    tgt, srcs = normalize(batch.img_tgt), [normalize(batch.imgs_src[:, s]) for s in range(2)]
+    assert gt_pose_unit("corridor") == 40.0 and gt_pose_unit("room") == 5.0
+    T = [batch.T_src_tgt[:, s].clone() for s in range(2)]
+    for t in T:
+        t[:, :3, 3] /= 40.0
+    with torch.no_grad():
+        expected = snippet_loss(tgt, srcs, depth_net(tgt), [depth_net(s) for s in srcs], T,
+                                [inverse_pose(t) for t in T], batch.K, cfg.loss).total
+    res = train(cfg, progress=False)
+    assert res.history[0]["total"] == pytest.approx(float(expected), rel=1e-5)
+    net = train(tiny(steps=2), progress=False)  # PoseNet's poses give another loss
+    assert net.history[0]["total"] != pytest.approx(float(expected), rel=1e-3)
+    assert all(torch.equal(initial_pose[k], v) for k, v in res.pose_net.state_dict().items())
+    assert not all(torch.equal(initial_pose[k], v) for k, v in net.pose_net.state_dict().items())

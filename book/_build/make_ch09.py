@@ -399,6 +399,16 @@ on ten, and scores it the same way. It also measures how much of the AbsRel sits
 moving object: an oncoming mover that passes close to the camera is what self-supervision
 gets most wrong, so a few per cent of the pixels can carry a large share of the error (the
 `mover_share` figures).
+
+A second pair of rows (`gt poses …`) keeps the whole self-supervised objective but hands the
+warps the **true** camera motion (`TrainConfig(pose_source="gt")`; PoseNet is not used).
+The translations are given in units of 40 m, not metres: in metres the first warps would show
+the untrained network (whose depths start near 0.2) fifty times too much parallax, and it runs
+to its depth cap of 100 and stays there. Read the three rows as a ladder:
+PoseNet run → true poses is what PoseNet's errors cost; true poses → supervised is what
+learning from photometric error costs (far surfaces with almost no parallax, the mover,
+textureless patches); supervised → 0 is what the tiny network, 64×224 pixels and the step
+budget cost.
 """)
 
 code("""
