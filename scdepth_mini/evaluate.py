@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
-from scdepth_mini.train import inference_rotations, load_checkpoint, predict_depths, predict_relative_poses
+from scdepth_mini.train import (gt_pose_unit, inference_rotations, load_checkpoint, predict_depths,
+                                predict_relative_poses)
 
 ERROR_NAMES = ("abs_rel", "sq_rel", "rmse", "rmse_log", "log10", "a1", "a2", "a3")
 
@@ -46,7 +48,7 @@ class Evaluation:
 
 @torch.no_grad()
 def video_consistency(pred: torch.Tensor, pose_net, images: torch.Tensor, K: torch.Tensor,
-                      rel_threshold: float = 0.02, stride: int = 2, rotations=None) -> dict:
+                      rel_threshold: float = 0.02, stride: int = 2, rotations=None, rel=None) -> dict:
     """Mean registration fitness / inlier RMSE / #correspondences over adjacent pairs.
 
     pred (N,1,H,W) predicted depth, images (N,3,H,W) in [0,1], K (3,3). Frame j = i+1 is
@@ -54,10 +56,12 @@ def video_consistency(pred: torch.Tensor, pose_net, images: torch.Tensor, K: tor
     for a model trained on rectified pairs, ``rotations`` R_i_j (N,3,3) as in
     ``train.predict_relative_poses``); the inlier threshold is ``rel_threshold`` × the pair's
     median predicted depth, so the figure does not depend on the network's arbitrary depth
-    scale (the RMSE is reported relative to that median too).
+    scale (the RMSE is reported relative to that median too). ``rel`` (N,4,4) T_{i−1}_i, in
+    the depth's unit, replaces PoseNet's poses (then ``pose_net`` is not used).
     """
     K_np = K.double().numpy() if torch.is_tensor(K) else K
-    rel = predict_relative_poses(pose_net, images, rotations, K_np, batch_size=8)
+    if rel is None:
+        rel = predict_relative_poses(pose_net, images, rotations, K_np, batch_size=8)
     fit, rmse, corr = [], [], []
     for i in range(len(pred) - 1):
         med = float(pred[i:i + 2].median())
@@ -78,7 +82,8 @@ def evaluate_checkpoint(path, scene: "str | None" = None, frames: int = 40, seed
 def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, frames: int = 40,
                       seed: int = 1000) -> Evaluation:
     """Depth errors (paper protocol), scale consistency and Table 5 depth consistency of trained
-    networks on a held-out rendered sequence at the training size ``cfg.height × cfg.width``."""
+    networks on a held-out rendered sequence at the training size ``cfg.height × cfg.width``
+    (for a ``pose_source="gt"`` run, Table 5 uses the true poses: its PoseNet is untrained)."""
     scene = scene or cfg.scene
     seq = render_sequence(scene, frames, cfg.height, cfg.width, seed=seed, num_moving=cfg.num_moving)
     images = images_to_tensor(seq.images)
@@ -89,6 +94,10 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
     flat = depth_errors(gt, torch.ones_like(pred), dataset=dataset, protocol="paper")
     sc = scale_consistency(gt, pred, dataset=dataset, protocol="paper")
     rotations = inference_rotations(cfg, seq.images, seq.K)
-    consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K), rotations=rotations)
+    rel = None
+    if getattr(cfg, "pose_source", "net") == "gt":  # PoseNet never trained: the poses the run warped with
+        rel = np.concatenate([np.eye(4)[None], np.linalg.inv(seq.T_w_c[:-1]) @ seq.T_w_c[1:]])
+        rel[:, :3, 3] /= gt_pose_unit(scene)
+    consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K), rotations=rotations, rel=rel)
     return Evaluation(scene, frames, seed, {k: float(getattr(err, k)) for k in ERROR_NAMES},
                       float(sc.median), float(sc.std_normalised), consistency, float(flat.abs_rel))

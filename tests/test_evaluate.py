@@ -29,6 +29,10 @@ def test_consistent_depth_registers_and_scaled_depth_does_not():
     assert good["fitness"] > 0.9 and good["inlier_rmse_rel"] < 0.015
     assert bad["fitness"] < 0.5 * good["fitness"]
     assert good["num_correspondences"] > bad["num_correspondences"]
+    # the same poses given as matrices T_{i-1}_i (what a pose_source="gt" run is scored with)
+    rel = torch.stack([torch.eye(4)] + [st.relative_pose(src=i, tgt=i + 1)[0] for i in range(3)]).double().numpy()
+    given = video_consistency(st.depth, None, st.img, st.K, rel_threshold=0.02, rel=rel)
+    assert abs(given["fitness"] - good["fitness"]) < 1e-3 and given["inlier_rmse_rel"] < 0.015
 
 
 class ConstantDepth(torch.nn.Module):
@@ -60,3 +64,17 @@ def test_a_constant_depth_map_scores_exactly_the_flat_baseline():
     # median scaling maps any constant onto each frame's GT median: the same errors as the baseline
     assert abs(ev.errors["abs_rel"] - ev.flat_abs_rel) < 1e-6 and not ev.beats_flat
     assert 0 < ev.flat_abs_rel < 1 and ev.to_dict()["flat_abs_rel"] == ev.flat_abs_rel
+
+
+class NoPose(ZeroPose):
+    def forward(self, img_tgt, img_src):
+        raise AssertionError("a pose_source='gt' run's PoseNet is untrained and must not be used")
+
+
+def test_a_gt_pose_run_is_scored_with_the_true_poses():
+    from types import SimpleNamespace
+
+    from scdepth_mini.evaluate import evaluate_networks
+    cfg = SimpleNamespace(height=64, width=96, num_moving=0, scene="room", rectify=None, pose_source="gt")
+    ev = evaluate_networks(ConstantDepth(), NoPose(), cfg, frames=3, seed=1000)
+    assert 0 <= ev.consistency["fitness"] <= 1
