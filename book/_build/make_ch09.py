@@ -420,6 +420,12 @@ if bound:
     if corridor_now:
         print(f"{'self-supervised corridor run (long_corridor.py)':<45} AbsRel {corridor_now.get('corridor_abs_rel')} "
               f"(on seed 1000), δ1 {corridor_now.get('corridor_a1')}")
+    ladder = [("PoseNet (long_corridor.py)", corridor_now.get("corridor_abs_rel_3_videos")),
+              ("true poses", bound.get("gt poses 10 layouts abs_rel")),
+              ("true depth (supervised)", bound.get("supervised 10 layouts abs_rel"))]
+    same_data = "from 10 layout" in str(corridor_now.get("corridor_setting", ""))
+    if same_data and all(v is not None for _, v in ladder):  # the same 3 held-out videos and 10 training layouts
+        print("ladder, mean AbsRel of 3 held-out videos: " + "  →  ".join(f"{k} {v:.4f}" for k, v in ladder))
 else:
     print("no 'supervised_bound' record in benchmarks/results.json yet (run benchmarks/long_supervised_bound.py)")
 """)
