@@ -14,6 +14,7 @@ import torch
 
 from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
+from scdepth_mini.metrics.trajectory import inverse_poses
 from scdepth_mini.train import (gt_pose_unit, inference_rotations, load_checkpoint, predict_depths,
                                 predict_relative_poses)
 
@@ -96,7 +97,7 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
     rotations = inference_rotations(cfg, seq.images, seq.K)
     rel = None
     if getattr(cfg, "pose_source", "net") == "gt":  # PoseNet never trained: the poses the run warped with
-        rel = np.concatenate([np.eye(4)[None], np.linalg.inv(seq.T_w_c[:-1]) @ seq.T_w_c[1:]])
+        rel = np.concatenate([np.eye(4)[None], inverse_poses(seq.T_w_c[:-1]) @ seq.T_w_c[1:]])
         rel[:, :3, 3] /= gt_pose_unit(scene)
     consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K), rotations=rotations, rel=rel)
     return Evaluation(scene, frames, seed, {k: float(getattr(err, k)) for k in ERROR_NAMES},
