@@ -63,5 +63,20 @@ def restore(path, cfg, depth_net, pose_net, optimizer):
     load_weights(depth_net, state["depth_net"], f"DepthNet({cfg.encoder!r})", path)
     load_weights(pose_net, state["pose_net"], f"PoseNet({cfg.pose_encoder!r})", path)
     if optimizer is not None and state["optimizer"] is not None:
-        optimizer.load_state_dict(state["optimizer"])
+        optimizer.load_state_dict(_regrouped(state["optimizer"], optimizer))
     return state["step"], list(state["history"]), list(state["validation"])
+
+
+def _regrouped(saved: dict, optimizer) -> dict:
+    """A saved optimiser state with one parameter group (checkpoints written before PoseNet
+    had its own learning rate) split into the optimiser's groups, in parameter order; the
+    per-parameter moments carry over unchanged. Other states are returned as they are."""
+    groups = optimizer.state_dict()["param_groups"]
+    if len(saved["param_groups"]) != 1 or len(groups) == 1:
+        return saved
+    ids, start, split = saved["param_groups"][0]["params"], 0, []
+    for group in groups:
+        n = len(group["params"])
+        split.append({**saved["param_groups"][0], "lr": group["lr"], "params": ids[start:start + n]})
+        start += n
+    return {"state": saved["state"], "param_groups": split}

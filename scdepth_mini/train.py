@@ -57,6 +57,7 @@ class TrainConfig:
     pose_encoder: str = "tiny"       # PoseNet encoder: "tiny" | "resnet18"
     batch_size: int = 4
     lr: float = 1e-4                 # Adam, betas (0.9, 0.999) as the authors
+    pose_lr: "float | None" = None   # PoseNet's own Adam lr (None: ``lr``, one rate as the authors)
     steps: int = 200                 # optimiser steps in total
     augment: bool = True             # flip + scale + crop (the release's augmentation)
     rectify: "str | None" = None     # weak rectification of the sources: None | "orb" | "gt" (Table 4 "WR")
@@ -77,8 +78,10 @@ class TrainConfig:
         for name in ("train_frames", "train_sequences", "val_frames", "batch_size", "steps", "offset"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise ValueError(f"TrainConfig.{name}: expected an int ≥ 1, got {getattr(self, name)!r}")
-        if not (isinstance(self.lr, float) and math.isfinite(self.lr) and self.lr > 0):
-            raise ValueError(f"TrainConfig.lr: expected a positive float, got {self.lr!r}")
+        for name in ("lr",) + (("pose_lr",) if self.pose_lr is not None else ()):
+            value = getattr(self, name)
+            if not (isinstance(value, float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"TrainConfig.{name}: expected a positive float, got {value!r}")
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:
@@ -235,6 +238,15 @@ class SnippetModel(torch.nn.Module):
         return depth_tgt, depths_src, poses, poses_inv
 
 
+def build_optimizer(cfg: TrainConfig, depth_net: DepthNet, pose_net: PoseNet) -> torch.optim.Adam:
+    """Adam (betas 0.9, 0.999) with two parameter groups: DepthNet at ``cfg.lr``, PoseNet at
+    ``cfg.pose_lr`` (``cfg.lr`` when None)."""
+    pose_lr = cfg.lr if cfg.pose_lr is None else cfg.pose_lr
+    return torch.optim.Adam([{"params": list(depth_net.parameters()), "lr": cfg.lr},
+                             {"params": list(pose_net.parameters()), "lr": pose_lr}],
+                            lr=cfg.lr, betas=(0.9, 0.999))
+
+
 def train_step(model, batch, cfg: TrainConfig, optimizer, device) -> dict:
     """One Adam step on a collated batch; returns the loss terms as floats."""
     img_tgt = normalize(batch.img_tgt.to(device))
@@ -275,8 +287,7 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
     """
     world, device = distributed.setup(resolve_device(cfg.device))
     depth_net, pose_net = build_networks(cfg, device)
-    optimizer = torch.optim.Adam(list(depth_net.parameters()) + list(pose_net.parameters()),
-                                 lr=cfg.lr, betas=(0.9, 0.999))
+    optimizer = build_optimizer(cfg, depth_net, pose_net)
     start, history, validation = 0, [], []
     if resume is not None:
         start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer)

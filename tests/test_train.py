@@ -26,6 +26,8 @@ def test_config_checks_and_presets():
         TrainConfig(scene="kitti")
     with pytest.raises(ValueError, match=r"TrainConfig.pose_source: expected one of \['net', 'gt'\], got 'orb'"):
         TrainConfig(pose_source="orb")
+    with pytest.raises(ValueError, match="TrainConfig.pose_lr: expected a positive float, got -0.001"):
+        TrainConfig(pose_lr=-1e-3)
     cfg = tiny()
     assert TrainConfig.from_dict(cfg.to_dict()) == cfg
 
@@ -71,11 +73,11 @@ def test_cuda_without_gpu_is_a_clear_error():
 def test_cli_train_then_eval(tmp_path, capsys):
     from scdepth_mini import cli
     args = ["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "2",
-            "--no-geometry", "--ncc", "--seed", "1", "--pose-source", "gt"]
+            "--no-geometry", "--ncc", "--seed", "1", "--pose-source", "gt", "--pose-lr", "0.002"]
     assert cli.main(args) == 0
     _, _, cfg = load_checkpoint(tmp_path / "last.pt")
     assert cfg.loss.w_geometry == 0 and cfg.loss.structure == "ncc" and cfg.steps == 2 and cfg.seed == 1
-    assert cfg.pose_source == "gt"
+    assert cfg.pose_source == "gt" and cfg.pose_lr == 0.002
     assert "abs_rel" in capsys.readouterr().out
     out_json = tmp_path / "eval.json"
     assert cli.main(["eval", "--checkpoint", str(tmp_path / "last.pt"), "--frames", "4", "--json", str(out_json)]) == 0
@@ -114,3 +116,33 @@ def test_gt_pose_source_warps_with_the_true_poses():
     assert net.history[0]["total"] != pytest.approx(float(expected), rel=1e-3)
     assert all(torch.equal(initial_pose[k], v) for k, v in res.pose_net.state_dict().items())
     assert not all(torch.equal(initial_pose[k], v) for k, v in net.pose_net.state_dict().items())
+
+
+def test_pose_lr_sets_posenet_step_size():
+    """Adam's first step moves every parameter by lr·g/(|g|+ε) ≈ ±lr, so the largest change of
+    each network's parameters after one step is its own learning rate (DepthNet ``lr``,
+    PoseNet ``pose_lr``); without pose_lr both move by ``lr``."""
+    def largest_moves(cfg):
+        from scdepth_mini.train import build_networks
+        start = [{k: v.detach().clone() for k, v in net.named_parameters()} for net in build_networks(cfg, torch.device("cpu"))]
+        res = train(cfg, progress=False)
+        return [max(float((p.detach() - s[k]).abs().max()) for k, p in net.named_parameters())
+                for net, s in zip((res.depth_net, res.pose_net), start)]
+    assert largest_moves(tiny(steps=1, lr=1e-4, pose_lr=3e-3)) == pytest.approx([1e-4, 3e-3], rel=1e-3)
+    assert largest_moves(tiny(steps=1, lr=1e-4)) == pytest.approx([1e-4, 1e-4], rel=1e-3)
+
+
+def test_resume_splits_a_one_group_optimizer_state():
+    """A checkpoint's Adam state from before PoseNet had its own group (one group over DepthNet's
+    then PoseNet's parameters) loads into the two-group optimiser: the same moments per
+    parameter, each group at its configured rate."""
+    from scdepth_mini.checkpoint import _regrouped
+    a, b = torch.nn.Linear(3, 2), torch.nn.Linear(2, 1)
+    old = torch.optim.Adam(list(a.parameters()) + list(b.parameters()), lr=1e-3)
+    b(a(torch.randn(4, 3))).sum().backward()
+    old.step()
+    new = torch.optim.Adam([{"params": list(a.parameters()), "lr": 1e-3}, {"params": list(b.parameters()), "lr": 5e-3}])
+    new.load_state_dict(_regrouped(old.state_dict(), new))
+    assert [g["lr"] for g in new.param_groups] == [1e-3, 5e-3]
+    for p in list(a.parameters()) + list(b.parameters()):
+        assert torch.equal(new.state[p]["exp_avg"], old.state[p]["exp_avg"]) and new.state[p]["step"] == 1

@@ -53,6 +53,7 @@ def _add_train(sub) -> None:
     p.add_argument("--steps", type=int)
     p.add_argument("--batch-size", type=int)
     p.add_argument("--lr", type=float)
+    p.add_argument("--pose-lr", type=float, help="PoseNet's own learning rate (default: --lr)")
     p.add_argument("--encoder", choices=("tiny", "resnet18", "resnet50"))
     p.add_argument("--seed", type=non_negative_int)
     p.add_argument("--device", choices=("cpu", "cuda", "auto"))
@@ -83,6 +84,7 @@ def _add_eval(sub) -> None:
 def _train_config(args: argparse.Namespace):
     from scdepth_mini.train import TrainConfig
     over = {k: v for k, v in dict(scene=args.scene, steps=args.steps, batch_size=args.batch_size, lr=args.lr,
+                                  pose_lr=args.pose_lr,
                                   encoder=args.encoder, seed=args.seed, device=args.device,
                                   rectify=args.rectify, train_sequences=args.train_sequences,
                                   offset=args.offset, pose_source=args.pose_source).items()
