@@ -30,6 +30,12 @@ def previous_figures(name: str) -> dict:
     return old
 
 
+def previous_meta(name: str) -> dict:
+    """The "_meta" of the last outputs/bench/<name>.json ({} if none): lets a partial re-run
+    check it keeps rows measured with the same settings."""
+    return (_last_record(name) or {}).get("_meta", {})
+
+
 def previous_details(name: str) -> dict:
     """The "details" of the last record of ``name``: outputs/bench/<name>.json's, else the
     committed benchmarks/results.json's ({} if neither has any)."""

@@ -13,9 +13,13 @@ Second bound: the full self-supervised objective with the *true* ego-motion
 (``TrainConfig.pose_source="gt"``; PoseNet is not used), i.e. what the photometric signal
 gives DepthNet when the pose is perfect. The gap between it and the PoseNet run is what pose
 errors cost; the gap between it and the supervised row is what the photometric loss cost.
+The third kind (``posenet``) is that PoseNet run itself, the same recipe and budget, so the
+three rows form a like-for-like ladder (long_corridor.py's run may use its own extra settings).
 
 Usage: python benchmarks/long_supervised_bound.py [--steps 1500] [--train-sequences 1 10] [--eval-videos 3]
-           [--no-gt-poses]
+           [--kinds supervised "gt poses" posenet]
+A run of some kinds keeps the last record's rows of the other kinds when its title (steps,
+videos) is the same.
 Writes outputs/bench/supervised_bound.json. A diagnostic, not a method of the paper.
 """
 from __future__ import annotations
@@ -27,7 +31,7 @@ import time
 
 import numpy as np
 import torch
-from figures import write_figures  # benchmarks/figures.py (the script's own folder)
+from figures import previous_figures, previous_meta, write_figures  # benchmarks/figures.py (the script's own folder)
 from long_corridor import CORRIDOR  # the corridor recipe (size, lr, batch, frames), one version
 
 LAMBDA = 0.85  # Eigen et al.'s scale-invariant weight
@@ -62,13 +66,19 @@ def train_supervised(steps: int, train_sequences: int, seed: int = 0):
     return depth_net.eval(), cfg, (time.perf_counter() - t0) / 60
 
 
-def train_gt_poses(steps: int, train_sequences: int, seed: int = 0):
-    """The full objective (corridor recipe) with the snippets' true poses; (net, cfg, minutes)."""
+def train_self_supervised(steps: int, train_sequences: int, seed: int = 0, pose_source: str = "gt"):
+    """The full objective (corridor recipe) with the snippets' true poses ("gt") or PoseNet's
+    ("net"); (net, cfg, minutes)."""
     from scdepth_mini.train import TrainConfig, train
     cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "seed": seed,
-                                             "train_sequences": train_sequences, "pose_source": "gt"})
+                                             "train_sequences": train_sequences, "pose_source": pose_source})
     res = train(cfg, progress=False)
     return res.depth_net, cfg, res.seconds / 60
+
+
+KINDS = {"supervised": train_supervised,
+         "gt poses": lambda steps, n: train_self_supervised(steps, n, pose_source="gt"),
+         "posenet": lambda steps, n: train_self_supervised(steps, n, pose_source="net")}
 
 
 def score(depth_net, cfg, eval_videos: int) -> dict:
@@ -103,19 +113,21 @@ def main(argv=None) -> None:
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--train-sequences", type=int, nargs="+", default=[1, 10])
     ap.add_argument("--eval-videos", type=int, default=3)
-    ap.add_argument("--no-gt-poses", action="store_true", help="skip the self-supervised runs on true poses")
+    ap.add_argument("--kinds", nargs="+", choices=list(KINDS), default=list(KINDS), help="which runs to make")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
-    figures = {}
-    kinds = [("supervised", train_supervised)] + ([] if args.no_gt_poses else [("gt poses", train_gt_poses)])
-    for kind, trainer in kinds:
-        for n in args.train_sequences:
-            net, cfg, minutes = trainer(args.steps, n)
-            row = {**score(net, cfg, args.eval_videos), "minutes": minutes}
-            print(f"{kind}, {n} training layout(s): " + "  ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
-            figures.update({f"{kind} {n} layouts {k}": round(v, 4) for k, v in row.items()})
-    figures["_meta"] = {"title": f"Bounds: corridor recipe's DepthNet on GT depth (supervised) or with GT poses "
-                                 f"(self-supervised), {args.steps} steps, means over {args.eval_videos} held-out videos"}
+    budget = f"{args.steps} steps, means over {args.eval_videos} held-out videos"
+    same_budget = previous_meta("supervised_bound").get("title", "").endswith(budget)
+    runs = [(kind, n) for kind in args.kinds for n in args.train_sequences]
+    figures = {k: v for k, v in previous_figures("supervised_bound").items()
+               if same_budget and not k.startswith(tuple(f"{kind} {n} layouts " for kind, n in runs))}
+    for kind, n in runs:
+        net, cfg, minutes = KINDS[kind](args.steps, n)
+        row = {**score(net, cfg, args.eval_videos), "minutes": minutes}
+        print(f"{kind}, {n} training layout(s): " + "  ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
+        figures.update({f"{kind} {n} layouts {k}": round(v, 4) for k, v in row.items()})
+    figures["_meta"] = {"title": "Bounds: corridor recipe's DepthNet on GT depth (supervised), with GT poses or "
+                                 f"with PoseNet (self-supervised), {budget}"}
     write_figures("supervised_bound", figures)
 
 

@@ -1,4 +1,5 @@
 """The measuring helpers of benchmarks/ that compute a figure themselves (not the runs)."""
+import json
 import math
 import sys
 from pathlib import Path
@@ -51,3 +52,22 @@ def test_ablation_log_round_trip_and_settings_guard(tmp_path):
     fig = abl.summary({"full": [r, r], "full, NCC": [r]}, 2, "t", header)
     assert fig["full abs_rel"] == 0.1409 and "full, NCC abs_rel" not in fig  # only variants with every seed
     assert fig["_meta"]["details"] == {"settings": header, "runs": {"full": [r, r], "full, NCC": [r]}}
+
+
+def test_bound_partial_rerun_keeps_other_rows_of_the_same_budget(tmp_path, monkeypatch):
+    """--kinds/--train-sequences re-run some rows: the last record's other rows stay when its
+    steps and videos are the same, and are dropped when they are not."""
+    import figures
+    monkeypatch.setattr(figures, "BENCH_DIR", tmp_path)
+    value = {"supervised": 0.1, "gt poses": 0.2, "posenet": 0.3}
+    monkeypatch.setattr(bound, "KINDS", {k: (lambda k: lambda steps, n: (value[k] * n, None, 1.0))(k) for k in value})
+    monkeypatch.setattr(bound, "score", lambda net, cfg, videos: {"abs_rel": net})
+    read = lambda: json.loads((tmp_path / "supervised_bound.json").read_text())
+    bound.main(["--kinds", "supervised", "posenet", "--train-sequences", "1"])
+    value["posenet"] = 0.4
+    bound.main(["--kinds", "posenet", "--train-sequences", "1", "10"])
+    rows = {k: v for k, v in read().items() if k.endswith("abs_rel")}
+    assert rows == {"supervised 1 layouts abs_rel": 0.1, "posenet 1 layouts abs_rel": 0.4, "posenet 10 layouts abs_rel": 4.0}
+    bound.main(["--steps", "10", "--kinds", "gt poses", "--train-sequences", "1"])
+    assert {k for k in read() if k.endswith("abs_rel")} == {"gt poses 1 layouts abs_rel"}
+    assert read()["_meta"]["title"].endswith("10 steps, means over 3 held-out videos")

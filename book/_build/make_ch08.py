@@ -307,7 +307,9 @@ md("""
 > * **Optimiser:** the paper trains Adam at lr 1e-4 from ImageNet-pretrained ResNets for
 >   many epochs; the shipped checkpoints train tiny encoders **from scratch** at lr 5e-4
 >   for 800 steps — the only way to get there on 2 CPU cores in minutes. Their later
->   Lightning rewrite uses $\\gamma = 0.1$ instead of 0.5.
+>   Lightning rewrite uses $\\gamma = 0.1$ instead of 0.5. Both networks share one learning
+>   rate, as the authors do; `TrainConfig(pose_lr=...)` gives PoseNet its own (chapter 9's
+>   corridor benchmark uses 4×).
 """)
 
 md("""

@@ -404,11 +404,22 @@ A second pair of rows (`gt poses …`) keeps the whole self-supervised objective
 warps the **true** camera motion (`TrainConfig(pose_source="gt")`; PoseNet is not used).
 The translations are given in units of 40 m, not metres: in metres the first warps would show
 the untrained network (whose depths start near 0.2) fifty times too much parallax, and it runs
-to its depth cap of 100 and stays there. Read the three rows as a ladder:
-PoseNet run → true poses is what PoseNet's errors cost; true poses → supervised is what
+to its depth cap of 100 and stays there. A third pair (`posenet …`) is the ordinary
+self-supervised run with the same recipe and budget. Read the three as a ladder:
+PoseNet → true poses is what PoseNet's errors cost; true poses → supervised is what
 learning from photometric error costs (far surfaces with almost no parallax, the mover,
 textureless patches); supervised → 0 is what the tiny network, 64×224 pixels and the step
 budget cost.
+
+The corridor benchmark itself (`benchmarks/long_corridor.py`, last line below) adds two
+settings that are not the authors' and that each lowered the held-out error in short
+probes: **two loss scales** instead of one (the half-size depth map's error, upsampled,
+moves whole 2×2 blocks at once: smoother gradients on low-texture walls, we suppose), and
+**PoseNet at its own learning rate** (`TrainConfig.pose_lr`, 4× the depth network's). A
+likely reason for the second: PoseNet's output is multiplied by 0.01, and Adam moves each
+weight by about the learning rate per step whatever the gradient's size, so the predicted
+motion changes slowly while the depth network already fits it. Its settings are printed
+with its figures.
 """)
 
 code("""
@@ -417,15 +428,14 @@ corridor_now = results.get("corridor", {}).get("figures", {})
 if bound:
     for key, value in bound.items():
         print(f"{key:<45} {value}")
-    if corridor_now:
-        print(f"{'self-supervised corridor run (long_corridor.py)':<45} AbsRel {corridor_now.get('corridor_abs_rel')} "
-              f"(on seed 1000), δ1 {corridor_now.get('corridor_a1')}")
-    ladder = [("PoseNet (long_corridor.py)", corridor_now.get("corridor_abs_rel_3_videos")),
+    ladder = [("PoseNet", bound.get("posenet 10 layouts abs_rel")),
               ("true poses", bound.get("gt poses 10 layouts abs_rel")),
               ("true depth (supervised)", bound.get("supervised 10 layouts abs_rel"))]
-    same_data = "from 10 layout" in str(corridor_now.get("corridor_setting", ""))
-    if same_data and all(v is not None for _, v in ladder):  # the same 3 held-out videos and 10 training layouts
+    if all(v is not None for _, v in ladder):  # one recipe and budget, 10 training layouts, 3 held-out videos
         print("ladder, mean AbsRel of 3 held-out videos: " + "  →  ".join(f"{k} {v:.4f}" for k, v in ladder))
+    if corridor_now:
+        print(f"the benchmark run (long_corridor.py: {corridor_now.get('corridor_setting')}): mean AbsRel "
+              f"{corridor_now.get('corridor_abs_rel_3_videos')}, on seed 1000 {corridor_now.get('corridor_abs_rel')}")
 else:
     print("no 'supervised_bound' record in benchmarks/results.json yet (run benchmarks/long_supervised_bound.py)")
 """)
