@@ -5,8 +5,8 @@ ablation and the bounds) plus two changes that each lowered the mean AbsRel of t
 videos at 800 steps (probe, seeds 0 and 1, 10 layouts): two loss scales (0.1257 → 0.1191,
 1.3× the step time), PoseNet at its own learning rate 2e-3 (→ 0.1208, no extra time), both
 (→ 0.1169). The default 1000 steps cost about as much as 1300 single-scale ones. It
-evaluates on the held-out sequence (seed 1000, 40 frames; paper protocol, median scaling) and reports AbsRel, δ1,
-scale consistency, Table 5 fitness and the wall time (rendering and evaluation included),
+evaluates on the held-out sequence (seed 1000, 40 frames; paper protocol, median scaling)
+and reports AbsRel, δ1, scale consistency, Table 5 fitness and the wall time (rendering and evaluation included),
 plus the mean AbsRel / δ1 over three held-out videos (seeds 1000-1002, as the bounds of
 long_supervised_bound.py are scored). The 300 training frames come from ten layouts of
 30 frames (``--train-sequences``): the same rendering cost as one layout of 300, and on
@@ -30,8 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, val_frames=40, val_every=0)
 
 
-def corridor_run(steps: int, train_sequences: int, lr: float = CORRIDOR["lr"], num_scales: int = 1,
-                 pose_lr: "float | None" = None) -> dict:
+def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None") -> dict:
     from dataclasses import replace
 
     from scdepth_mini.evaluate import evaluate_networks
