@@ -6,8 +6,8 @@ videos at 800 steps (probe, seeds 0 and 1, 10 layouts): two loss scales (0.1257 
 1.3× the step time), PoseNet at its own learning rate 2e-3 (→ 0.1208, no extra time), both
 (→ 0.1169). The default 1000 steps cost about as much as 1300 single-scale ones. It
 evaluates on the held-out sequence (seed 1000, 40 frames; paper protocol, median scaling)
-and reports AbsRel, δ1, scale consistency, Table 5 fitness and the wall time (rendering and evaluation included),
-plus the mean AbsRel / δ1 over three held-out videos (seeds 1000-1002, as the bounds of
+and reports AbsRel, δ1, scale consistency, Table 5 fitness and the wall time (rendering
+and evaluation included), plus the mean AbsRel / δ1 over three held-out videos (seeds 1000-1002, as the bounds of
 long_supervised_bound.py are scored). The 300 training frames come from ten layouts of
 30 frames (``--train-sequences``): the same rendering cost as one layout of 300, and on
 three held-out videos 0.129 against 0.137 mean AbsRel at 800 steps (probe, seed 0).
