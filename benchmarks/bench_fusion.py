@@ -76,7 +76,8 @@ def fusion_accuracy(seq, depths, T_w_c, voxel: float, frames=None, max_depth: "f
 def learned_depths(seq, scene: str, max_depth: "float | None") -> tuple[np.ndarray, np.ndarray]:
     """(per-frame median-scaled, globally scaled) DepthNet depths (N,H,W) of ``seq`` (rendered at
     the checkpoint's size) from the shipped ``<scene>_full.pt``."""
-    from scdepth_mini.train import load_checkpoint, predict_depths
+    from scdepth_mini.inference import predict_depths
+    from scdepth_mini.train import load_checkpoint
     depth_net, _, cfg = load_checkpoint(ROOT / "scdepth_mini" / "assets" / f"{scene}_full.pt")
     if (cfg.height, cfg.width) != seq.depths.shape[1:]:
         raise ValueError(f"seq: expected frames of {cfg.height}x{cfg.width} (the checkpoint's size), "

@@ -25,10 +25,11 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence  # noqa: E402
 from scdepth_mini.demo_model import shipped_checkpoint  # noqa: E402
+from scdepth_mini.inference import inference_rotations  # noqa: E402
 from scdepth_mini.metrics.trajectory import umeyama_alignment  # noqa: E402
 from scdepth_mini.pseudo_rgbd import network_video, run_scene, tracker_config, trajectory_metrics  # noqa: E402
 from scdepth_mini.slam import run_slam  # noqa: E402
-from scdepth_mini.train import inference_rotations, load_checkpoint  # noqa: E402
+from scdepth_mini.train import load_checkpoint  # noqa: E402
 from scdepth_mini.slam.mono_vo import tracked_ate  # noqa: E402
 from bench_fusion import fusion_accuracy  # noqa: E402
 from figures import previous_figures, write_figures  # noqa: E402

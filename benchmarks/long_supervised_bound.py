@@ -85,7 +85,7 @@ def score(depth_net, cfg, eval_videos: int) -> dict:
     """Mean AbsRel / δ1 (paper protocol) over held-out videos, and the mover's share of AbsRel."""
     from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
     from scdepth_mini.metrics import depth_errors
-    from scdepth_mini.train import predict_depths
+    from scdepth_mini.inference import predict_depths
     rows = []
     for k in range(eval_videos):
         seq = render_sequence(cfg.scene, 40, cfg.height, cfg.width, seed=1000 + k, num_moving=cfg.num_moving)

@@ -32,6 +32,7 @@ _LAZY = {
     "umeyama_alignment": "scdepth_mini.metrics.trajectory", "rpe": "scdepth_mini.metrics.trajectory",
     "kitti_odometry_errors": "scdepth_mini.metrics.odometry", "registration_metrics": "scdepth_mini.metrics",
     "TrainConfig": "scdepth_mini.train", "load_checkpoint": "scdepth_mini.train",
+    "predict_depths": "scdepth_mini.inference", "predict_relative_poses": "scdepth_mini.inference",
 }
 
 

@@ -19,7 +19,8 @@ import scdepth_mini.checkpoint as ckpt
 from scdepth_mini.data import images_to_tensor, normalize, render_sequence
 from scdepth_mini.evaluate import evaluate_networks
 from scdepth_mini.objective import pair_terms
-from scdepth_mini.train import TrainConfig, inference_rotations, load_checkpoint, predict_depths, predict_relative_poses, train
+from scdepth_mini.inference import inference_rotations, predict_depths, predict_relative_poses
+from scdepth_mini.train import TrainConfig, load_checkpoint, train
 from scdepth_mini.viz import image_grid, save_figure, training_curves
 
 ASSETS = Path(__file__).parent / "assets"

@@ -15,8 +15,8 @@ import torch
 from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
 from scdepth_mini.metrics.trajectory import inverse_poses
-from scdepth_mini.train import (gt_pose_unit, inference_rotations, load_checkpoint, predict_depths,
-                                predict_relative_poses)
+from scdepth_mini.inference import inference_rotations, predict_depths, predict_relative_poses
+from scdepth_mini.train import gt_pose_unit, load_checkpoint
 
 ERROR_NAMES = ("abs_rel", "sq_rel", "rmse", "rmse_log", "log10", "a1", "a2", "a3")
 
@@ -55,7 +55,7 @@ def video_consistency(pred: torch.Tensor, pose_net, images: torch.Tensor, K: tor
     pred (N,1,H,W) predicted depth, images (N,3,H,W) in [0,1], K (3,3). Frame j = i+1 is
     mapped into frame i with PoseNet's T_i_j = PoseNet(img_j, img_i) (target j, source i;
     for a model trained on rectified pairs, ``rotations`` R_i_j (N,3,3) as in
-    ``train.predict_relative_poses``); the inlier threshold is ``rel_threshold`` × the pair's
+    ``inference.predict_relative_poses``); the inlier threshold is ``rel_threshold`` × the pair's
     median predicted depth, so the figure does not depend on the network's arbitrary depth
     scale (the RMSE is reported relative to that median too). ``rel`` (N,4,4) T_{i−1}_i, in
     the depth's unit, replaces PoseNet's poses (then ``pose_net`` is not used).

@@ -22,10 +22,11 @@ import torch.nn.functional as F
 from scdepth_mini.data import DEFAULT_SIZES, render_sequence
 from scdepth_mini.data.tensors import images_to_tensor
 from scdepth_mini.geometry import scale_intrinsics
+from scdepth_mini.inference import inference_rotations, predict_depths, predict_relative_poses
 from scdepth_mini.metrics.trajectory import apply_alignment, ate, umeyama_alignment
 from scdepth_mini.slam import run_mono_vo, run_slam
 from scdepth_mini.slam.tracking import TrackerConfig
-from scdepth_mini.train import inference_rotations, load_checkpoint, predict_depths, predict_relative_poses
+from scdepth_mini.train import load_checkpoint
 
 DEPTH_SOURCES = ("gt", "model", "none")
 INITS = ("motion", "posenet")
@@ -66,8 +67,8 @@ def network_video(depth_net, pose_net, images: np.ndarray, net_size: "tuple[int,
     (``batch_size`` pairs per call); the networks see the frames resized to ``net_size`` (H, W).
 
     rotations: None, or for a model trained with weak rectification the pairs' R_{i−1}_i
-    (N,3,3) at the images' size (``train.inference_rotations(cfg, images, K)``), with K (3,3)
-    of ``images``. See ``train.predict_relative_poses``.
+    (N,3,3) at the images' size (``inference.inference_rotations(cfg, images, K)``), with K (3,3)
+    of ``images``. See ``inference.predict_relative_poses``.
     """
     x = images_to_tensor(images)
     h, w = x.shape[-2:]

@@ -1,4 +1,4 @@
-"""Training SC-Depth on 3-frame snippets (layer 3; the only module that reads a TrainConfig).
+"""Training SC-Depth on 3-frame snippets (layer 3; defines TrainConfig, the settings of a run).
 
 One step, as in the authors' release: DepthNet on the target and on each source frame,
 PoseNet in both directions for each source (``T_src_tgt`` and the second pass
@@ -14,17 +14,16 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
 import torch
 from tqdm.auto import tqdm
 
 import scdepth_mini.checkpoint as ckpt
 import scdepth_mini.distributed as distributed
 from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, normalize, render_sequence
-from scdepth_mini.data.rectify import derotate, video_rotations
 from scdepth_mini.data.scenes import MAX_DEPTH
 from scdepth_mini.data.snippets import SnippetDataset, collate
-from scdepth_mini.geometry import inverse_pose, pose_vec_to_mat
+from scdepth_mini.geometry import inverse_pose
+from scdepth_mini.inference import predict_depths
 from scdepth_mini.objective import LossConfig, snippet_loss
 from scdepth_mini.metrics import depth_errors
 from scdepth_mini.models import DepthNet, PoseNet
@@ -161,58 +160,6 @@ def batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:
     order = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 100_003 + epoch)).tolist()
     order = (order * math.ceil(batch_size / n)) if n < batch_size else order
     return order[k * batch_size:(k + 1) * batch_size]
-
-
-@torch.no_grad()
-def predict_depths(depth_net: DepthNet, images: torch.Tensor, batch_size: int = 8) -> torch.Tensor:
-    """Full-size depth (N,1,H,W) for [0,1] images (N,3,H,W); the network sees the release's
-    normalised colours. Runs in eval mode and restores the previous mode."""
-    was_training, device = depth_net.training, next(depth_net.parameters()).device
-    depth_net.eval()
-    out = []
-    for i in range(0, len(images), batch_size):
-        d = depth_net(normalize(images[i:i + batch_size].to(device)))
-        out.append((d[0] if isinstance(d, list) else d).cpu())
-    depth_net.train(was_training)
-    return torch.cat(out)
-
-
-@torch.no_grad()
-def predict_relative_poses(pose_net: PoseNet, images: torch.Tensor, rotations=None, K=None,
-                           batch_size: int = 16) -> np.ndarray:
-    """T_{i−1}_i (N,4,4) float64 (entry 0 = I) of [0,1] images (N,3,H,W): PoseNet(tgt i, src i − 1).
-
-    A model trained on weakly rectified pairs (``TrainConfig.rectify``) only ever saw sources
-    derotated to the target's orientation: give it ``rotations`` R_{i−1}_i (N,3,3), e.g. from
-    ``data.video_rotations``, and K (3,3) at the images' size; each source is derotated with
-    its R before PoseNet and the rotation is put back, ``T = [R | 0] · PoseNet(tgt, src')``.
-    """
-    was_training, device = pose_net.training, next(pose_net.parameters()).device
-    pose_net.eval()
-    src = images[:-1]
-    if rotations is not None:
-        hwc = src.permute(0, 2, 3, 1).numpy()
-        src = torch.from_numpy(np.stack([derotate(img, K, R) for img, R in zip(hwc, rotations[1:])]))
-        src = src.permute(0, 3, 1, 2).to(images.dtype)
-    vecs = [pose_net(normalize(images[i + 1:i + 1 + batch_size].to(device)), normalize(src[i:i + batch_size].to(device)))
-            for i in range(0, len(src), batch_size)]
-    pose_net.train(was_training)
-    rel = np.tile(np.eye(4), (len(images), 1, 1))
-    if vecs:
-        rel[1:] = pose_vec_to_mat(torch.cat(vecs).double().cpu()).numpy()  # float64: chains stay rigid
-    if rotations is not None:
-        rel[1:, :3, :] = np.asarray(rotations, np.float64)[1:] @ rel[1:, :3, :]
-    return rel
-
-
-INFERENCE_ROTATION = "orb"  # where a WR-trained model's rotations come from at inference: never GT
-
-
-def inference_rotations(cfg: "TrainConfig", images: np.ndarray, K) -> "np.ndarray | None":
-    """The rotations ``predict_relative_poses`` needs for a model trained with ``cfg``:
-    R_{i−1}_i (N,3,3) of (N,H,W,3) uint8 images with intrinsics K (3,3) from ORB when
-    ``cfg.rectify`` is set (even if it trained on GT rotations), else None."""
-    return video_rotations(images, K, INFERENCE_ROTATION) if cfg.rectify else None
 
 
 class SnippetModel(torch.nn.Module):

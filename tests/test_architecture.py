@@ -29,6 +29,7 @@ LAYERS = {
     "losses": 2,
     "objective": 2,  # the snippet objective (Eq. 1) built from losses, masks and warp
     "models": 2,
+    "inference": 2,  # depth maps and a video's poses from trained networks (no training code)
     "metrics": 2,
     "viz": 2,
     "slam.matching": 2,
@@ -66,10 +67,12 @@ ALLOWED: dict[str, set[str] | None] = {
     "objective": {"geometry", "warp", "masks", "losses"},
     "data": {"geometry"},
     "models": set(),  # torch only
+    # inference runs the networks on images: models plus layers 0-1 (data's normalisation, derotation)
+    "inference": {u for u, layer in LAYERS.items() if layer <= 1} | {"models"},
     # viz draws what layers 0-2 compute; nothing in layers 0-2 imports it (allowed_targets)
     "viz": {u for u, layer in LAYERS.items() if layer <= 2 and u != "viz"},
     "course": {u for u, layer in LAYERS.items() if layer <= 3},  # the reference solutions
-    # evaluate loads checkpoints and predicts depth exactly as training does (train's functions)
+    # evaluate loads checkpoints with train's loader and predicts with inference's functions
     "evaluate": {u for u, layer in LAYERS.items() if layer <= 2} | {"train"},
     "demo_model": {u for u, layer in LAYERS.items() if layer <= 2} | {"train", "evaluate"},
     "pseudo_rgbd": {u for u, layer in LAYERS.items() if layer <= 2}

@@ -9,7 +9,7 @@ from scdepth_mini.data.snippets import SnippetDataset, collate
 from scdepth_mini.data import images_to_tensor
 from scdepth_mini.data.rectify import (derotate, derotate_valid, derotated_poses, estimate_rotation,
                                        rectified_sources, rotation_homography, video_rotations)
-from scdepth_mini.train import predict_relative_poses
+from scdepth_mini.inference import predict_relative_poses
 from scdepth_mini.warp import inverse_warp
 
 
@@ -192,7 +192,8 @@ def test_dataset_content_masks_mark_the_derotated_border(room):
 
 
 def test_inference_rotations_follow_the_config_and_never_use_gt(room):
-    from scdepth_mini.train import TrainConfig, inference_rotations
+    from scdepth_mini.inference import inference_rotations
+    from scdepth_mini.train import TrainConfig
     assert inference_rotations(TrainConfig(scene="room"), room.images[:3], room.K) is None
     got = inference_rotations(TrainConfig(scene="room", rectify="gt"), room.images[:3], room.K)
     np.testing.assert_array_equal(got, video_rotations(room.images[:3], room.K, "orb"))

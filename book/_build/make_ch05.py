@@ -57,7 +57,8 @@ from IPython.display import display
 from scdepth_mini import LossConfig, auto_mask, pair_terms, self_discovered_mask
 from scdepth_mini.data import denormalize, images_to_tensor, normalize, render_sequence, sequence_tensors
 from scdepth_mini.demo_model import shipped_checkpoint
-from scdepth_mini.train import load_checkpoint, predict_depths
+from scdepth_mini.inference import predict_depths
+from scdepth_mini.train import load_checkpoint
 from scdepth_mini.viz import image_grid
 from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 

@@ -53,7 +53,8 @@ from scdepth_mini.demo_model import shipped_checkpoint
 from scdepth_mini.models import DepthNet, PoseNet, ResNetEncoder, count_parameters, disp_to_depth
 from scdepth_mini.models.depth_net import DISP_ALPHA, DISP_BETA
 from scdepth_mini.models.pose_net import POSE_SCALE
-from scdepth_mini.train import load_checkpoint, predict_depths
+from scdepth_mini.inference import predict_depths
+from scdepth_mini.train import load_checkpoint
 from scdepth_mini.viz import image_grid
 from scdepth_mini.warp import inverse_warp
 from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change

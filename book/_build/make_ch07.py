@@ -310,8 +310,8 @@ Two consequences, both handled by the library:
   climbed from 0.1 to 0.8 as the depths there turned inconsistent.
 * **Inference.** A PoseNet trained on rectified pairs has never seen a rotation, so at test
   time each pair is derotated the same way and the rotation is put back:
-  `train.predict_relative_poses(pose_net, images, rotations, K)` with
-  `train.inference_rotations(cfg, images, K)` (ORB rotations); `network_video(..., rotations=, K=)` does
+  `inference.predict_relative_poses(pose_net, images, rotations, K)` with
+  `inference.inference_rotations(cfg, images, K)` (ORB rotations); `network_video(..., rotations=, K=)` does
   it for the odometry and SLAM chapters.
 
 The shipped room checkpoints train with sources 6 frames apart and WR from the true rotation

@@ -50,7 +50,8 @@ from scdepth_mini.data import images_to_tensor, normalize, render_sequence
 from scdepth_mini.data.snippets import SnippetDataset, collate
 from scdepth_mini.demo_model import shipped_checkpoint
 from scdepth_mini.models import DepthNet, PoseNet
-from scdepth_mini.train import SnippetModel, TrainConfig, load_checkpoint, predict_depths, train
+from scdepth_mini.inference import predict_depths
+from scdepth_mini.train import SnippetModel, TrainConfig, load_checkpoint, train
 from scdepth_mini.viz import image_grid, training_curves
 from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 

@@ -53,7 +53,8 @@ from scdepth_mini.demo_model import ASSETS, shipped_checkpoint
 from scdepth_mini.evaluate import evaluate_networks, video_consistency
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
 from scdepth_mini.objective import TABLE2_VARIANTS
-from scdepth_mini.train import TrainConfig, load_checkpoint, predict_depths, train
+from scdepth_mini.inference import predict_depths
+from scdepth_mini.train import TrainConfig, load_checkpoint, train
 from scdepth_mini.viz import image_grid
 from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 

@@ -59,7 +59,8 @@ from scdepth_mini.fusion import TSDFVolume, frustum_bounds, fuse, write_ply
 from scdepth_mini.geometry import pose_vec_to_mat
 from scdepth_mini.metrics.trajectory import umeyama_alignment
 from scdepth_mini.slam import run_slam
-from scdepth_mini.train import load_checkpoint, predict_depths
+from scdepth_mini.inference import predict_depths
+from scdepth_mini.train import load_checkpoint
 from scdepth_mini.viz import rerun_log
 from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 

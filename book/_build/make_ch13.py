@@ -60,7 +60,8 @@ from scdepth_mini.data.tensors import images_to_tensor
 from scdepth_mini.demo_model import shipped_checkpoint
 from scdepth_mini.evaluate import evaluate_checkpoint
 from scdepth_mini.metrics import depth_errors
-from scdepth_mini.train import SnippetModel, TrainConfig, batch_indices, build_networks, predict_depths, train_step
+from scdepth_mini.inference import predict_depths
+from scdepth_mini.train import SnippetModel, TrainConfig, batch_indices, build_networks, train_step
 from scdepth_mini.viz import image_grid
 from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 

@@ -124,7 +124,8 @@ def _train(args) -> int:
     def body():
         from scdepth_mini import checkpoint
         from scdepth_mini.data import images_to_tensor, render_sequence
-        from scdepth_mini.train import load_checkpoint, predict_depths
+        from scdepth_mini.inference import predict_depths
+        from scdepth_mini.train import load_checkpoint
         from scdepth_mini.viz.rerun_log import default_blueprint, log_sequence, log_training
         if args.frames < 2:
             raise ValueError(f"--frames: expected an integer >= 2, got {args.frames}")

@@ -21,7 +21,7 @@ depths there turn inconsistent, and M_s then hides their photometric error); wit
 stays near 0.04.
 
 At inference a model trained on rectified pairs needs each pair derotated the same way:
-``video_rotations`` (ORB or GT per consecutive pair) and ``train.predict_relative_poses``.
+``video_rotations`` (ORB or GT per consecutive pair) and ``inference.predict_relative_poses``.
 """
 from __future__ import annotations
 
@@ -156,7 +156,7 @@ def video_rotations(images: np.ndarray, K, rotation: str = "orb", T_w_c=None) ->
     """R_{i−1}_i (N,3,3) float64 of every consecutive pair (target i, source i − 1); entry 0 = I.
 
     What a model trained on weakly rectified pairs needs at inference (see
-    ``train.predict_relative_poses``). images (N,H,W,3) uint8, K (3,3) at their size;
+    ``inference.predict_relative_poses``). images (N,H,W,3) uint8, K (3,3) at their size;
     rotation "orb" (estimate_rotation, identity where it fails) or "gt" (needs T_w_c (N,4,4)).
     """
     _check_rotation_source(rotation, T_w_c, "T_w_c")
