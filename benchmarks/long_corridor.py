@@ -7,10 +7,13 @@ videos at 800 steps (probe, seeds 0 and 1, 10 layouts): two loss scales (0.1257 
 (→ 0.1169). The default 1000 steps cost about as much as 1300 single-scale ones. It
 evaluates on the held-out sequence (seed 1000, 40 frames; paper protocol, median scaling)
 and reports AbsRel, δ1, scale consistency, Table 5 fitness and the wall time (rendering
-and evaluation included), plus the mean AbsRel / δ1 over three held-out videos (seeds 1000-1002, as the bounds of
-long_supervised_bound.py are scored). The 300 training frames come from ten layouts of
-30 frames (``--train-sequences``): the same rendering cost as one layout of 300, and on
-three held-out videos 0.129 against 0.137 mean AbsRel at 800 steps (probe, seed 0).
+and evaluation included), plus the mean AbsRel / δ1 over three held-out videos (seeds
+1000-1002, as the bounds of long_supervised_bound.py are scored), the share of that AbsRel
+on the oncoming car, and the same means over 200-frame videos of those layouts (120 m of
+driving: in a 40-frame video the car passes the camera in about half the frames, in 200 it
+is in view in about a tenth). The 300 training frames come from ten layouts of 30 frames
+(``--train-sequences``): the same rendering cost as one layout of 300, and on three
+held-out videos 0.129 against 0.137 mean AbsRel at 800 steps (probe, seed 0).
 Writes outputs/bench/corridor.json.
 Usage: python benchmarks/long_corridor.py [--steps 1000] [--train-sequences 10] [--lr 5e-4]
                                           [--pose-lr 2e-3] [--num-scales 2]
@@ -24,9 +27,11 @@ from pathlib import Path
 
 import torch
 from figures import write_figures  # benchmarks/figures.py (the script's own folder)
+from heldout import score  # benchmarks/heldout.py
 
 
 ROOT = Path(__file__).resolve().parents[1]
+LONG_FRAMES = 200  # the longer held-out videos: 120 m of driving, the oncoming car in view in about a tenth
 CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, val_frames=40, val_every=0)
 
 
@@ -42,13 +47,14 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
     res = train(cfg, progress=True)
     ev = evaluate_networks(res.depth_net, res.pose_net, cfg, frames=40, seed=1000)
     minutes = (time.perf_counter() - t0) / 60  # the budget covers the run and its evaluation
-    more = [evaluate_networks(res.depth_net, res.pose_net, cfg, frames=40, seed=seed).errors for seed in (1001, 1002)]
-    videos = [ev.errors, *more]
+    short, long = score(res.depth_net, cfg, 3), score(res.depth_net, cfg, 3, frames=LONG_FRAMES)
     return {"corridor_abs_rel": round(ev.errors["abs_rel"], 4), "corridor_a1": round(ev.errors["a1"], 4),
             "corridor_scale_std": round(ev.scale_std, 4), "corridor_fitness": round(ev.consistency["fitness"], 4),
             "corridor_minutes": round(minutes, 2),
-            "corridor_abs_rel_3_videos": round(sum(e["abs_rel"] for e in videos) / 3, 4),
-            "corridor_a1_3_videos": round(sum(e["a1"] for e in videos) / 3, 4),
+            "corridor_abs_rel_3_videos": round(short["abs_rel"], 4), "corridor_a1_3_videos": round(short["a1"], 4),
+            "corridor_mover_share_3_videos": round(short["mover_share"], 4),
+            f"corridor_abs_rel_3_videos_{LONG_FRAMES}_frames": round(long["abs_rel"], 4),
+            f"corridor_a1_3_videos_{LONG_FRAMES}_frames": round(long["a1"], 4),
             "corridor_setting": f"{cfg.height}x{cfg.width}, tiny, {steps} steps, lr {cfg.lr}, "
                                 f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s), batch {cfg.batch_size}, "
                                 f"{cfg.train_frames} frames from {train_sequences} layout(s)"}

@@ -25,13 +25,12 @@ Writes outputs/bench/supervised_bound.json. A diagnostic, not a method of the pa
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 
-import numpy as np
 import torch
 from figures import previous_figures, previous_meta, write_figures  # benchmarks/figures.py (the script's own folder)
+from heldout import score  # benchmarks/heldout.py: the held-out videos, scored as long_corridor.py scores them
 from long_corridor import CORRIDOR  # the corridor recipe (size, lr, batch, frames), one version
 
 LAMBDA = 0.85  # Eigen et al.'s scale-invariant weight
@@ -79,33 +78,6 @@ def train_self_supervised(steps: int, train_sequences: int, seed: int = 0, pose_
 KINDS = {"supervised": train_supervised,
          "gt poses": lambda steps, n: train_self_supervised(steps, n, pose_source="gt"),
          "posenet": lambda steps, n: train_self_supervised(steps, n, pose_source="net")}
-
-
-def score(depth_net, cfg, eval_videos: int) -> dict:
-    """Mean AbsRel / δ1 (paper protocol) over held-out videos, and the mover's share of AbsRel."""
-    from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
-    from scdepth_mini.metrics import depth_errors
-    from scdepth_mini.inference import predict_depths
-    rows = []
-    for k in range(eval_videos):
-        seq = render_sequence(cfg.scene, 40, cfg.height, cfg.width, seed=1000 + k, num_moving=cfg.num_moving)
-        pred = predict_depths(depth_net, images_to_tensor(seq.images))  # once, for both figures
-        err = depth_errors(torch.from_numpy(seq.depths)[:, None], pred, dataset=METRIC_DATASET[cfg.scene],
-                           protocol="paper")
-        rows.append((float(err.abs_rel), float(err.a1), mover_share(pred[:, 0].numpy(), seq.depths, seq.motion_masks)))
-    return {"abs_rel": statistics.mean(r[0] for r in rows), "a1": statistics.mean(r[1] for r in rows),
-            "abs_rel_seed1000": rows[0][0], "mover_share": statistics.mean(r[2] for r in rows)}
-
-
-def mover_share(pred: np.ndarray, gt: np.ndarray, motion: np.ndarray) -> float:
-    """Fraction of the per-pixel |D̂·s − D|/D sum (s = per-frame median ratio, 0 < D < 80, no crop)
-    that falls on moving-object pixels; pred, gt, motion (N,H,W)."""
-    on, total = 0.0, 0.0
-    for p, g, m in zip(pred, gt, motion):
-        v = (g > 1e-3) & (g < 80)
-        rel = np.abs(np.clip(p * np.median(g[v]) / np.median(p[v]), 1e-3, 80) - g)[v] / g[v]
-        on, total = on + rel[m[v].astype(bool)].sum(), total + rel.sum()
-    return float(on / total)
 
 
 def main(argv=None) -> None:

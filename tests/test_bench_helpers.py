@@ -9,6 +9,7 @@ import pytest
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import heldout  # noqa: E402
 import long_supervised_bound as bound  # noqa: E402
 
 
@@ -31,12 +32,12 @@ def test_mover_share_puts_each_error_where_it_is():
     motion[:, :2, :2] = True  # 4 of 100 pixels per frame, too few to move the median
     pred = gt.copy()
     pred[motion] = 20.0
-    assert bound.mover_share(pred, gt, motion) == pytest.approx(1.0)
+    assert heldout.mover_share(pred, gt, motion) == pytest.approx(1.0)
     pred = gt.copy()
     pred[:, 5:7, 5:7] = 20.0  # the same error on static pixels
-    assert bound.mover_share(pred, gt, motion) == pytest.approx(0.0)
+    assert heldout.mover_share(pred, gt, motion) == pytest.approx(0.0)
     pred[motion] = 20.0
-    assert bound.mover_share(pred, gt, motion) == pytest.approx(0.5)
+    assert heldout.mover_share(pred, gt, motion) == pytest.approx(0.5)
 
 
 def test_ablation_log_round_trip_and_settings_guard(tmp_path):
