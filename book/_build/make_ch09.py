@@ -421,6 +421,15 @@ likely reason for the second: PoseNet's output is multiplied by 0.01, and Adam m
 weight by about the learning rate per step whatever the gradient's size, so the predicted
 motion changes slowly while the depth network already fits it. Its settings are printed
 with its figures.
+
+How much the held-out figure depends on the video: in 40 frames (24 m of driving) the
+oncoming car passes the camera in about half the frames and fills a few per cent of the
+pixels, but it carries a large share of the AbsRel (printed below). The self-supervised
+objective cannot see its error: on a straight stretch, a car driving towards the camera at
+speed v while the camera moves at speed c gives exactly the image motion of a parked car at
+c/(c + v) of its distance, and that nearer depth is also *consistent* from frame to frame,
+so neither the photometric loss nor M_s objects to it. Over 200 frames of the same layouts
+(120 m) the car is in view in about a tenth of the frames; the benchmark reports both.
 """)
 
 code("""
@@ -437,6 +446,11 @@ if bound:
     if corridor_now:
         print(f"the benchmark run (long_corridor.py: {corridor_now.get('corridor_setting')}): mean AbsRel "
               f"{corridor_now.get('corridor_abs_rel_3_videos')}, on seed 1000 {corridor_now.get('corridor_abs_rel')}")
+        share, long = corridor_now.get("corridor_mover_share_3_videos"), corridor_now.get("corridor_abs_rel_3_videos_200_frames")
+        if share is not None and long is not None:  # recorded by long_corridor.py since it scores 200-frame videos
+            print(f"  share of that AbsRel on the oncoming car: {share:.0%}; the same layouts over 200 frames "
+                  f"(the car in view in about a tenth of them): mean AbsRel {long}, "
+                  f"δ1 {corridor_now.get('corridor_a1_3_videos_200_frames')}")
 else:
     print("no 'supervised_bound' record in benchmarks/results.json yet (run benchmarks/long_supervised_bound.py)")
 """)
