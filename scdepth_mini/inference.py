@@ -63,7 +63,7 @@ INFERENCE_ROTATION = "orb"  # where a WR-trained model's rotations come from at 
 
 def inference_rotations(cfg, images: np.ndarray, K) -> "np.ndarray | None":
     """The rotations ``predict_relative_poses`` needs for a model trained with ``cfg`` (a
-    ``TrainConfig``; only its ``rectify`` is read):
-    R_{i−1}_i (N,3,3) of (N,H,W,3) uint8 images with intrinsics K (3,3) from ORB when
-    ``cfg.rectify`` is set (even if it trained on GT rotations), else None."""
+    ``TrainConfig``; only ``cfg.rectify`` is read): R_{i−1}_i (N,3,3) of (N,H,W,3) uint8
+    images with intrinsics K (3,3), from ORB when ``cfg.rectify`` is set (even if it trained on
+    GT rotations), else None."""
     return video_rotations(images, K, INFERENCE_ROTATION) if cfg.rectify else None
