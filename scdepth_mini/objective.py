@@ -36,9 +36,10 @@ class LossConfig:
     padding_mode: str = "zeros"   # grid_sample padding: "zeros" or "border"
     profile: str = "clean"        # "clean" or "official" (DESIGN.md's profile table)
     min_valid: "float | None" = None  # masked-mean guard; None = 0 (clean) / 10000 (official)
+    w_pose_cycle: float = 0.0     # NOT in the paper: weight of the pose-cycle term (0 = off)
 
     def __post_init__(self):
-        for name in ("w_photo", "w_smooth", "w_geometry", "ssim_weight"):
+        for name in ("w_photo", "w_smooth", "w_geometry", "ssim_weight", "w_pose_cycle"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"LossConfig.{name}: expected a finite number ≥ 0, got {value!r}")
@@ -105,14 +106,34 @@ class PairTerms:
 class LossTerms:
     """Scalars of Eq. 1 for a snippet, and the directed pairs they came from.
 
-    total = w_photo·photo + w_smooth·smooth + w_geometry·geometry. ``pairs`` is in the
-    release's order: for each source i, for each scale s: (tgt ← src_i), (src_i ← tgt).
+    total = w_photo·photo + w_smooth·smooth + w_geometry·geometry + w_pose_cycle·pose_cycle
+    (the last not in the paper, off by default; pose_cycle is reported either way).
+    ``pairs`` is in the release's order: for each source i, for each scale s: (tgt ← src_i),
+    (src_i ← tgt).
     """
     total: torch.Tensor
     photo: torch.Tensor
     geometry: torch.Tensor
     smooth: torch.Tensor
+    pose_cycle: torch.Tensor
     pairs: tuple[PairTerms, ...]
+
+
+def pose_cycle(T_src_tgt: torch.Tensor, T_tgt_src: torch.Tensor) -> torch.Tensor:
+    """How far the two PoseNet passes of one pair are from being inverses (a scalar ≥ 0).
+
+    T_src_tgt, T_tgt_src: (B,6) Euler pose vectors or (B,3,4)/(B,4,4) matrices of the same
+    pair, target → source and source → target. Returns the mean over the batch and the six
+    components of |ξ(T_src_tgt · T_tgt_src)|, ξ = :func:`~scdepth_mini.geometry.mat_to_pose_vec`
+    (metres in the network's units, and radians): 0 exactly when the two are inverses.
+    Not in the paper: nothing in Eq. 1 ties the two passes together, so each direction can
+    drift on its own (LossConfig.w_pose_cycle turns it into a training term).
+    """
+    A = geometry.as_matrix(T_src_tgt, "T_src_tgt")
+    B = geometry.as_matrix(T_tgt_src, "T_tgt_src")
+    if A.shape[0] != B.shape[0]:
+        raise ValueError(f"T_tgt_src: expected the batch size of T_src_tgt ({A.shape[0]}), got {B.shape[0]}")
+    return geometry.mat_to_pose_vec(A @ B.to(A.dtype)).abs().mean()
 
 
 def pair_terms(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Tensor,
@@ -188,7 +209,8 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
         K: (B,3,3) or (3,3). cfg: :class:`LossConfig`.
         content_src: optional, per source (B,1,H,W) 1 where it holds picture content (see
             :func:`pair_terms`; a weakly rectified source's black border is 0).
-    Smoothness uses the full-size depth of the target and of every source.
+    Smoothness uses the full-size depth of the target and of every source. The pose cycle
+    (:func:`pose_cycle`) is summed over the sources, as photo and geometry are.
     """
     n_src = len(imgs_src)
     for name, seq in (("depths_src", depths_src), ("T_src_tgt", T_src_tgt), ("T_tgt_src", T_tgt_src)):
@@ -215,5 +237,8 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     smooth = losses.smoothness_loss(d_tgt[0], img_tgt)
     for i, img_src in enumerate(imgs_src):
         smooth = smooth + losses.smoothness_loss(_scales(f"depths_src[{i}]", depths_src[i], size, 1)[0], img_src)
+    cycle = sum(pose_cycle(a, b) for a, b in zip(T_src_tgt, T_tgt_src))
     total = cfg.w_photo * photo + cfg.w_smooth * smooth + cfg.w_geometry * geometry_term
-    return LossTerms(total, photo, geometry_term, smooth, tuple(pairs))
+    if cfg.w_pose_cycle:
+        total = total + cfg.w_pose_cycle * cycle
+    return LossTerms(total, photo, geometry_term, smooth, cycle, tuple(pairs))

@@ -210,7 +210,7 @@ def train_step(model, batch, cfg: TrainConfig, optimizer, device) -> dict:
     optimizer.zero_grad(set_to_none=True)
     terms.total.backward()
     optimizer.step()
-    return {k: float(getattr(terms, k).detach()) for k in ("total", "photo", "geometry", "smooth")}
+    return {k: float(getattr(terms, k).detach()) for k in ("total", "photo", "geometry", "smooth", "pose_cycle")}
 
 
 def validate_depth(depth_net: DepthNet, seq) -> dict:

@@ -247,3 +247,42 @@ def test_table2_variants_are_the_papers_rows():
     assert cfgs["full"] == LossConfig()  # the default objective is the paper's full model
     assert (cfgs["full, NCC"].structure, cfgs["full, multi-scale"].num_scales) == ("ncc", 4)
     assert all(g or not s for g, s, _ in has.values())  # M_s is never used without L_G
+
+
+def test_pose_cycle_is_zero_for_inverses_and_composes_known_motions():
+    from scdepth_mini.geometry import inverse_pose, mat_to_pose_vec, pose_vec_to_mat
+    from scdepth_mini.objective import pose_cycle
+    g = torch.Generator().manual_seed(3)
+    v = 0.1 * torch.randn(5, 6, generator=g, dtype=torch.float64)
+    inv = mat_to_pose_vec(inverse_pose(pose_vec_to_mat(v)))
+    assert float(pose_cycle(v, inv)) < 1e-12 and float(pose_cycle(pose_vec_to_mat(v), inv)) < 1e-12
+    # two 0.1 m steps forward compose to 0.2 m; two turns of 0.1 and 0.2 rad about z to 0.3 rad:
+    # the mean of |ξ| over the 6 components is then 0.2 / 6 and 0.3 / 6
+    step = torch.tensor([[0.0, 0, 0.1, 0, 0, 0]], dtype=torch.float64)
+    assert float(pose_cycle(step, step)) == pytest.approx(0.2 / 6, abs=1e-12)
+    turn = torch.tensor([[0.0, 0, 0, 0, 0, 0.1]], dtype=torch.float64)
+    assert float(pose_cycle(turn, 2 * turn)) == pytest.approx(0.3 / 6, abs=1e-12)
+    a = (0.05 * torch.randn(2, 6, generator=g, dtype=torch.float64)).requires_grad_()
+    b = (0.05 * torch.randn(2, 6, generator=g, dtype=torch.float64)).requires_grad_()
+    assert torch.autograd.gradcheck(pose_cycle, (a, b))
+    with pytest.raises(ValueError, match="T_tgt_src: expected the batch size of T_src_tgt"):
+        pose_cycle(a, b[:1])
+    with pytest.raises(ValueError, match="T_src_tgt: expected a pose of shape"):
+        pose_cycle(a[:, :5], b)
+
+
+def test_pose_cycle_weight_adds_to_the_total_and_reaches_only_the_poses():
+    from scdepth_mini.objective import pose_cycle
+    imgs, depths, poses, K = snippet(h=32, w=48)
+    off = library(imgs, depths, poses, K, LossConfig())
+    on = library(imgs, depths, poses, K, LossConfig(w_pose_cycle=2.0))
+    cycle = pose_cycle(poses[0], poses[2]) + pose_cycle(poses[1], poses[3])
+    assert torch.allclose(off.pose_cycle, cycle) and torch.allclose(on.pose_cycle, cycle) and cycle > 0
+    assert torch.allclose(on.total, off.total + 2.0 * cycle)
+    g_off = torch.autograd.grad(off.total, depths + poses)
+    g_on = torch.autograd.grad(on.total, depths + poses)
+    assert all(torch.equal(a, b) for a, b in zip(g_off[:3], g_on[:3]))  # DepthNet's inputs: unchanged
+    assert all(not torch.allclose(a, b) for a, b in zip(g_off[3:], g_on[3:]))  # every pose: changed
+    for bad in (-1.0, float("nan"), "1"):
+        with pytest.raises(ValueError, match="LossConfig.w_pose_cycle: expected a finite number"):
+            LossConfig(w_pose_cycle=bad)

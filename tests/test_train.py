@@ -73,11 +73,12 @@ def test_cuda_without_gpu_is_a_clear_error():
 def test_cli_train_then_eval(tmp_path, capsys):
     from scdepth_mini import cli
     args = ["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "2",
-            "--no-geometry", "--ncc", "--seed", "1", "--pose-source", "gt", "--pose-lr", "0.002"]
+            "--no-geometry", "--ncc", "--seed", "1", "--pose-source", "gt", "--pose-lr", "0.002",
+            "--pose-cycle", "0.5"]
     assert cli.main(args) == 0
     _, _, cfg = load_checkpoint(tmp_path / "last.pt")
     assert cfg.loss.w_geometry == 0 and cfg.loss.structure == "ncc" and cfg.steps == 2 and cfg.seed == 1
-    assert cfg.pose_source == "gt" and cfg.pose_lr == 0.002
+    assert cfg.pose_source == "gt" and cfg.pose_lr == 0.002 and cfg.loss.w_pose_cycle == 0.5
     assert "abs_rel" in capsys.readouterr().out
     out_json = tmp_path / "eval.json"
     assert cli.main(["eval", "--checkpoint", str(tmp_path / "last.pt"), "--frames", "4", "--json", str(out_json)]) == 0
@@ -114,6 +115,8 @@ def test_gt_pose_source_warps_with_the_true_poses():
     assert res.history[0]["total"] == pytest.approx(float(expected), rel=1e-5)
     net = train(tiny(steps=2), progress=False)  # PoseNet's poses give another loss
     assert net.history[0]["total"] != pytest.approx(float(expected), rel=1e-3)
+    # true poses are exact inverses of each other; PoseNet's two passes are not
+    assert res.history[0]["pose_cycle"] < 1e-6 < net.history[0]["pose_cycle"]
     assert all(torch.equal(initial_pose[k], v) for k, v in res.pose_net.state_dict().items())
     assert not all(torch.equal(initial_pose[k], v) for k, v in net.pose_net.state_dict().items())
 

@@ -305,6 +305,13 @@ md("""
 >   one-channel $L_G$ (14336 pixels) needs 70 % of the image kept. The shipped checkpoints
 >   use the clean profile, which has no guard.
 > * **Inverse pose** = a second PoseNet pass with the images swapped, not a matrix inverse.
+>   Nothing in Eq. 1 asks the two passes to agree: each is judged only by its own warp. We
+>   add an optional term that does, in neither the paper nor the release and off by default:
+>   `LossConfig(w_pose_cycle=w)` adds $w \\sum_i \\operatorname{mean}|\\xi(T_{s_i t}\\,T_{t s_i})|$,
+>   the pose vector of the round trip target → source → target, 0 when the passes are exact
+>   inverses (`objective.pose_cycle`). `LossTerms.pose_cycle` and the training history report it
+>   either way, so you can watch how far apart the two passes drift without it; chapter 9's
+>   corridor benchmark trains with $w = 0.5$.
 > * **Optimiser:** the paper trains Adam at lr 1e-4 from ImageNet-pretrained ResNets for
 >   many epochs; the shipped checkpoints train tiny encoders **from scratch** at lr 5e-4
 >   for 800 steps — the only way to get there on 2 CPU cores in minutes. Their later

@@ -63,6 +63,8 @@ def _add_train(sub) -> None:
     p.add_argument("--no-auto-mask", action="store_true", help="ablation: no M_a")
     p.add_argument("--ncc", action="store_true", help="ablation: NCC instead of SSIM")
     p.add_argument("--num-scales", type=int, help="ablation: multi-scale loss (1-4)")
+    p.add_argument("--pose-cycle", type=float, metavar="W",
+                   help="weight of the pose-cycle term (not in the paper; default 0 = off)")
     p.add_argument("--rectify", choices=("orb", "gt"), help="weak rectification of the sources (Table 4 WR)")
     p.add_argument("--train-sequences", type=int, help="training videos (scene layouts), frames split over them")
     p.add_argument("--offset", type=int, help="sources at t ± offset frames (more baseline for slow cameras)")
@@ -92,7 +94,8 @@ def _train_config(args: argparse.Namespace):
     if args.size:
         over["height"], over["width"] = args.size
     cfg = TrainConfig.preset(args.preset, **over)
-    loss = {k: v for k, v in dict(profile=args.profile, num_scales=args.num_scales).items() if v is not None}
+    loss = {k: v for k, v in dict(profile=args.profile, num_scales=args.num_scales,
+                                  w_pose_cycle=args.pose_cycle).items() if v is not None}
     loss.update({"w_geometry": 0.0} if args.no_geometry else {})
     loss.update({"use_self_mask": False} if args.no_self_mask else {})
     loss.update({"use_auto_mask": False} if args.no_auto_mask else {})

@@ -178,7 +178,8 @@ def training_curves(history: Sequence[dict], validation: Sequence = (), *, smoot
                     figsize: tuple[float, float] = (12.0, 3.6), dpi: float = 110) -> Figure:
     """Loss terms per step (left, running mean over ``smooth`` steps) and validation metrics (right).
 
-    history: one dict per step with "total", "photo", "geometry", "smooth" (train.py's format);
+    history: one dict per step with "total", "photo", "geometry", "smooth" (train.py's format;
+    its "pose_cycle", when there, is not drawn);
     validation: (step, {"abs_rel": .., "a1": ..}) pairs. Returns a Figure with 2 axes.
     """
     if not history:

@@ -40,7 +40,7 @@ def _training_inputs(history, validation):
 def log_training(rec, history, validation=None) -> list[str]:
     """Whole training curves on the ``step`` timeline with ``send_columns``.
 
-    history: TrainResult.history (one {"total","photo","geometry","smooth"} dict per step;
+    history: TrainResult.history (one dict of loss terms per step, train.py's keys;
     entry i is step i + 1), a TrainResult, a checkpoint dict or history.json's dict (both
     carry "history" and "validation"). validation: [(step, {"abs_rel": .., "a1": ..}), ...].
     Returns the entity paths written (``curves/loss/<term>``, ``curves/val/<metric>``).
