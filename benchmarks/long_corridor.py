@@ -4,7 +4,10 @@ Trains the tiny DepthNet/PoseNet with the corridor recipe (CORRIDOR, shared with
 ablation and the bounds) plus two changes that each lowered the mean AbsRel of three held-out
 videos at 800 steps (probe, seeds 0 and 1, 10 layouts): two loss scales (0.1257 → 0.1191,
 1.3× the step time), PoseNet at its own learning rate 2e-3 (→ 0.1208, no extra time), both
-(→ 0.1169). The default 1000 steps cost about as much as 1300 single-scale ones. It
+(→ 0.1169). The default 1000 steps cost about as much as 1300 single-scale ones. A third,
+not in the paper: the pose-cycle term (``LossConfig.w_pose_cycle`` 0.5, tying PoseNet's two
+passes of a pair together) lowered that mean from 0.1164 / 0.1174 to 0.1128 / 0.1123 (probe,
+800 steps, seeds 0 / 1) at no extra time; ``--pose-cycle 0`` turns it off. It
 evaluates on the held-out sequence (seed 1000, 40 frames; paper protocol, median scaling)
 and reports AbsRel, δ1, scale consistency, Table 5 fitness and the wall time (rendering
 and evaluation included), plus the mean AbsRel / δ1 over three held-out videos (seeds
@@ -16,7 +19,7 @@ is in view in about a tenth). The 300 training frames come from ten layouts of 3
 held-out videos 0.129 against 0.137 mean AbsRel at 800 steps (probe, seed 0).
 Writes outputs/bench/corridor.json.
 Usage: python benchmarks/long_corridor.py [--steps 1000] [--train-sequences 10] [--lr 5e-4]
-                                          [--pose-lr 2e-3] [--num-scales 2]
+                                          [--pose-lr 2e-3] [--num-scales 2] [--pose-cycle 0.5]
 """
 from __future__ import annotations
 
@@ -35,14 +38,15 @@ LONG_FRAMES = 200  # the longer held-out videos: 120 m of driving, the oncoming 
 CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, val_frames=40, val_every=0)
 
 
-def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None") -> dict:
+def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
+                 pose_cycle: float = 0.0) -> dict:
     from dataclasses import replace
 
     from scdepth_mini.evaluate import evaluate_networks
     from scdepth_mini.train import TrainConfig, train
     cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "train_sequences": train_sequences, "lr": lr,
                                              "pose_lr": pose_lr})
-    cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales))
+    cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle))
     t0 = time.perf_counter()
     res = train(cfg, progress=True)
     ev = evaluate_networks(res.depth_net, res.pose_net, cfg, frames=40, seed=1000)
@@ -56,7 +60,8 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
             f"corridor_abs_rel_3_videos_{LONG_FRAMES}_frames": round(long["abs_rel"], 4),
             f"corridor_a1_3_videos_{LONG_FRAMES}_frames": round(long["a1"], 4),
             "corridor_setting": f"{cfg.height}x{cfg.width}, tiny, {steps} steps, lr {cfg.lr}, "
-                                f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s), batch {cfg.batch_size}, "
+                                f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s), pose cycle {pose_cycle}, "
+                                f"batch {cfg.batch_size}, "
                                 f"{cfg.train_frames} frames from {train_sequences} layout(s)"}
 
 
@@ -67,9 +72,12 @@ def main(argv=None) -> None:
     ap.add_argument("--lr", type=float, default=CORRIDOR["lr"], help="Adam learning rate")
     ap.add_argument("--pose-lr", type=float, default=2e-3, help="PoseNet's learning rate (0: the same as --lr)")
     ap.add_argument("--num-scales", type=int, default=2, help="loss scales (1: the release's single scale)")
+    ap.add_argument("--pose-cycle", type=float, default=0.5,
+                    help="weight of the pose-cycle term (not in the paper; 0: off)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
-    figures = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales, args.pose_lr or None)
+    figures = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales, args.pose_lr or None,
+                           args.pose_cycle)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"}}

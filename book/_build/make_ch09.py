@@ -412,15 +412,20 @@ learning from photometric error costs (far surfaces with almost no parallax, the
 textureless patches); supervised → 0 is what the tiny network, 64×224 pixels and the step
 budget cost.
 
-The corridor benchmark itself (`benchmarks/long_corridor.py`, last line below) adds two
+The corridor benchmark itself (`benchmarks/long_corridor.py`, last line below) adds three
 settings that are not the authors' and that each lowered the held-out error in short
 probes: **two loss scales** instead of one (the half-size depth map's error, upsampled,
 moves whole 2×2 blocks at once: smoother gradients on low-texture walls, we suppose), and
 **PoseNet at its own learning rate** (`TrainConfig.pose_lr`, 4× the depth network's). A
 likely reason for the second: PoseNet's output is multiplied by 0.01, and Adam moves each
 weight by about the learning rate per step whatever the gradient's size, so the predicted
-motion changes slowly while the depth network already fits it. Its settings are printed
-with its figures.
+motion changes slowly while the depth network already fits it. The third is the
+**pose cycle** of chapter 8 (`LossConfig(w_pose_cycle=0.5)`): PoseNet's two passes of a pair
+must compose to no motion. In 800-step probes it lowered the mean AbsRel of the three
+held-out videos on both training seeds tried (0.116 → 0.113 and 0.117 → 0.112) at no extra
+time. A plausible reading: the photometric loss alone lets each direction settle on its own
+error, and the cycle makes the two directions share one estimate, which the depth network
+then has to agree with from both sides. Its settings are printed with its figures.
 
 How much the held-out figure depends on the video: in 40 frames (24 m of driving) the
 oncoming car passes the camera in about half the frames and fills a few per cent of the
