@@ -10,7 +10,8 @@ passes of a pair together) lowered that mean from 0.1164 / 0.1174 to 0.1128 / 0.
 800 steps, seeds 0 / 1) at no extra time; ``--pose-cycle 0`` turns it off. It
 evaluates on the held-out sequence (seed 1000, 40 frames; paper protocol, median scaling)
 and reports AbsRel, δ1, scale consistency, Table 5 fitness and the wall time (rendering
-and evaluation included), plus the mean AbsRel / δ1 over three held-out videos (seeds
+and evaluation included; with the training steps/s, since this 2-core machine's speed varies
+by 2× from day to day), plus the mean AbsRel / δ1 over three held-out videos (seeds
 1000-1002, as the bounds of long_supervised_bound.py are scored), the share of that AbsRel
 on the oncoming car, and the same means over 200-frame videos of those layouts (120 m of
 driving: in a 40-frame video the car passes the camera in about half the frames, in 200 it
@@ -54,7 +55,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
     short, long = score(res.depth_net, cfg, 3), score(res.depth_net, cfg, 3, frames=LONG_FRAMES)
     return {"corridor_abs_rel": round(ev.errors["abs_rel"], 4), "corridor_a1": round(ev.errors["a1"], 4),
             "corridor_scale_std": round(ev.scale_std, 4), "corridor_fitness": round(ev.consistency["fitness"], 4),
-            "corridor_minutes": round(minutes, 2),
+            "corridor_minutes": round(minutes, 2), "corridor_steps_per_s": round(steps / res.seconds, 3),
             "corridor_abs_rel_3_videos": round(short["abs_rel"], 4), "corridor_a1_3_videos": round(short["a1"], 4),
             "corridor_mover_share_3_videos": round(short["mover_share"], 4),
             f"corridor_abs_rel_3_videos_{LONG_FRAMES}_frames": round(long["abs_rel"], 4),
