@@ -25,7 +25,12 @@ def outputs(nb, kind):
 
 
 def check_texts(nb):
-    return [out.get("text", "") for cell, out in outputs(nb, "stream") if cell.source.startswith("check(")]
+    """(number of check(...) calls, the cell's whole stdout) for each cell that starts with one;
+    the kernel may split one cell's prints into several stream outputs (even a lone trailing
+    newline), so they are joined."""
+    return [(cell.source.count("check("),
+             "".join(o.get("text", "") for o in cell.get("outputs", []) if o.get("name") == "stdout"))
+            for cell in nb.cells if cell.cell_type == "code" and cell.source.startswith("check(")]
 
 
 def fallback_cells(nb):
@@ -42,7 +47,7 @@ def test_solution_notebook_runs_and_passes(name, tmp_path):
     errors = [f"{o['ename']}: {o['evalue']}" for _, o in outputs(nb, "error")]
     assert not errors, errors
     texts = check_texts(nb)
-    assert texts and all("cases passed ✓" in t for t in texts), texts
+    assert texts and all(t.count("cases passed ✓") == calls for calls, t in texts), texts
     assert all(text.count("using your function") == calls for calls, text in fallback_cells(nb))
 
 
@@ -52,6 +57,6 @@ def test_exercise_notebook_stops_only_at_not_implemented(name, tmp_path):
     errors = [o["ename"] for _, o in outputs(nb, "error")]
     assert set(errors) <= {"NotImplementedError"}, errors
     texts = check_texts(nb)
-    assert texts and all("not attempted" in t for t in texts), texts
+    assert texts and all(t.count("not attempted") == calls for calls, t in texts), texts
     fallback = fallback_cells(nb)
     assert fallback and all(text.count("using the library's reference") == calls for calls, text in fallback)
