@@ -427,6 +427,24 @@ time. A plausible reading: the photometric loss alone lets each direction settle
 error, and the cycle makes the two directions share one estimate, which the depth network
 then has to agree with from both sides. Its settings are printed with its figures.
 
+How far one run's figure can be trusted: training is chaotic in the floating-point sense.
+The benchmark's recipe run on one CPU thread instead of two (the same data, seed and steps;
+only the order in which some sums are added changes) gave seed 1000 an AbsRel of 0.1387
+instead of 0.1285, and the three-video mean 0.1205 instead of 0.1143 (probes, 2026-12-16).
+A gap of about 0.01 between two single runs is therefore no evidence on its own (the
+probe gains quoted above are smaller than that), which is why the ablation trains every
+variant on two seeds and prints their spread. Against that one-thread run (1000 steps, one
+thread each; seed 1000, then the three-video mean), these single changes stayed within the
+noise: the learning rate decayed to 0 on a cosine (0.1392, 0.1205), both learning rates
+doubled (0.1371, 0.1233), $\\gamma = 1$ instead of 0.5 (0.1339, 0.1188); sources two frames
+away instead of one were clearly worse (0.1529, 0.1346). How the 300 training frames are
+split over layouts mattered more: 20 layouts of 15 frames 0.1068, 0.1037 (the car's share of
+the error 14 % instead of 18 %), 30 of 10 frames 0.1320, 0.1190, 60 of 5 frames 0.1488,
+0.1360. We have not separated why 20 is better than both 10 and 30; more passes of the car
+in the training set is one part (its share falls with every split), fewer frames of each
+road is the other side of the same trade. The benchmark trains on 20 layouts since then, so
+its line below is not like for like with the ladder's rows (10 layouts, 1500 steps).
+
 How much the held-out figure depends on the video: in 40 frames (24 m of driving) the
 oncoming car passes the camera in about half the frames and fills a few per cent of the
 pixels, but it carries a large share of the AbsRel (printed below). The self-supervised
