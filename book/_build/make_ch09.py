@@ -441,8 +441,9 @@ away instead of one were clearly worse (0.1529, 0.1346). How the 300 training fr
 split over layouts mattered more: 20 layouts of 15 frames 0.1068, 0.1037 (the car's share of
 the error 14 % instead of 18 %), 30 of 10 frames 0.1320, 0.1190, 60 of 5 frames 0.1488,
 0.1360. We have not separated why 20 is better than both 10 and 30; more passes of the car
-in the training set is one part (its share falls with every split), fewer frames of each
-road is the other side of the same trade. The benchmark trains on 20 layouts since then, so
+in the training set is one part (its share falls from 10 to 20 layouts, then stays near
+14 %), fewer frames of each road is the other side of the same trade. The benchmark trains
+on 20 layouts since then, so
 its line below is not like for like with the ladder's rows (10 layouts, 1500 steps).
 
 How much the held-out figure depends on the video: in 40 frames (24 m of driving) the
