@@ -24,21 +24,23 @@ def outputs(nb, kind):
                 yield cell, out
 
 
-def check_texts(nb):
-    """(number of check(...) calls, the cell's whole stdout) for each cell that starts with one;
-    the kernel may split one cell's prints into several stream outputs (even a lone trailing
-    newline), so they are joined."""
-    return [(cell.source.count("check("),
+def cells_calling(nb, call, leading=False):
+    """(number of ``call(`` occurrences, the cell's whole stdout) for each code cell that makes
+    the call (``leading``: only cells whose source starts with it); the kernel may split one
+    cell's prints into several stream outputs (even a lone trailing newline), so they are joined."""
+    token = f"{call}("
+    return [(cell.source.count(token),
              "".join(o.get("text", "") for o in cell.get("outputs", []) if o.get("name") == "stdout"))
-            for cell in nb.cells if cell.cell_type == "code" and cell.source.startswith("check(")]
+            for cell in nb.cells if cell.cell_type == "code"
+            and (cell.source.startswith(token) if leading else token in cell.source)]
+
+
+def check_texts(nb):
+    return cells_calling(nb, "check", leading=True)
 
 
 def fallback_cells(nb):
-    """(number of answer_or_reference calls, the cell's whole stdout) for each cell that makes them;
-    the kernel may split one cell's prints into several stream outputs, so they are joined."""
-    return [(cell.source.count("answer_or_reference("),
-             "".join(o.get("text", "") for o in cell.get("outputs", []) if o.get("name") == "stdout"))
-            for cell in nb.cells if cell.cell_type == "code" and "answer_or_reference(" in cell.source]
+    return cells_calling(nb, "answer_or_reference")
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "solutions").glob("*.ipynb")))
