@@ -20,7 +20,8 @@ committed.
     SCDEPTH_BROWSER_TEST=1 .venv/bin/python -m pytest -q tests/browser -k 02
 
 Environment: ``SCDEPTH_BROWSER_RUN_TIMEOUT`` (seconds per notebook's Run All, default 600),
-``SCDEPTH_CHROMIUM`` (default /usr/bin/chromium).
+``SCDEPTH_CHROMIUM`` (default /usr/bin/chromium), ``SCDEPTH_BROWSER_CPU_THROTTLE`` (slow the
+page's CPU down by this factor, e.g. 6, to try the waits as on a slower machine; default 1).
 """
 from __future__ import annotations
 
@@ -39,6 +40,7 @@ OUT = ROOT / "outputs" / "browser"
 RUN_TIMEOUT = float(os.environ.get("SCDEPTH_BROWSER_RUN_TIMEOUT", "600"))
 KERNEL, KERNEL_DISPLAY = "scdepth-mini", "Python (scdepth-mini)"
 VIEWPORT = {"width": 1400, "height": 1000}
+CPU_THROTTLE = float(os.environ.get("SCDEPTH_BROWSER_CPU_THROTTLE", "1"))
 
 # chapter -> the slider to move (its description label; the first cell with such a slider and
 # an image is used, else the first cell with any slider and an image). A chapter whose
@@ -78,6 +80,11 @@ PIXELS_JS = """(img) => {
   for (let i = 0; i < d.length; i++) { h ^= d[i]; h = Math.imul(h, 16777619) >>> 0; }
   return [c.width, c.height, h];
 }"""
+
+
+IMAGE_TIMEOUT = 90.0  # seconds for an <img> output to decode
+IMAGE_JS = """(img) => ({complete: img.complete, naturalWidth: img.naturalWidth, connected: img.isConnected,
+  src_chars: (img.getAttribute('src') || '').length})"""
 
 
 def notebook_source(name: str) -> str:
@@ -192,6 +199,25 @@ def image_state(img):
     return img.get_attribute("src") or "", img.evaluate(PIXELS_JS)
 
 
+def wait_decoded(images, what: str, timeout: float = IMAGE_TIMEOUT):
+    """Scroll the first of ``images`` (a Locator) into view and poll until it has decoded (complete,
+    non-zero natural width). The locator is resolved afresh on each poll, so an output that
+    replaces its ``<img>`` is followed; polling from Python rather than the page's animation frames
+    keeps working while the page's main thread is busy (a rerun viewer compiling its wasm on a
+    slow 2-core machine held one 15-second in-page wait past its limit in CI)."""
+    t0, state = time.monotonic(), None
+    while time.monotonic() - t0 < timeout:
+        try:
+            scroll_to(images)
+            state = images.first.evaluate(IMAGE_JS, timeout=10_000)
+        except Exception as e:  # detached or replaced between the two calls: look again
+            state = {"error": str(e).splitlines()[0]}
+        if state.get("complete") and state.get("naturalWidth", 0) > 0:
+            return time.monotonic() - t0
+        time.sleep(0.5)
+    pytest.fail(f"{what} did not decode within {timeout:.0f} s; its last state: {state}")
+
+
 def scroll_to(target):
     """Scroll ``target`` (a Locator) to the middle of the viewport. Playwright's own
     scroll_into_view_if_needed waits for the element to be "stable" (same box for two animation
@@ -256,6 +282,8 @@ def test_chapter_in_browser(name, lab, browser):
     context = browser.new_context(viewport=VIEWPORT)
     context.set_default_timeout(30_000)
     page = context.new_page()
+    if CPU_THROTTLE > 1:  # a slower machine, to check that the waits hold up (Chrome DevTools Protocol)
+        context.new_cdp_session(page).send("Emulation.setCPUThrottlingRate", {"rate": CPU_THROTTLE})
     console = []
     page.on("console", lambda m: console.append(f"{m.type}: {m.text}") if m.type == "error" else None)
     try:
@@ -272,10 +300,7 @@ def test_chapter_in_browser(name, lab, browser):
         # a matplotlib figure: a PNG <img> output that decoded
         pngs = outputs.locator(PNG_IMG)
         assert pngs.count() > 0, f"{name}: no PNG image output (matplotlib figure) after Run All"
-        fig = pngs.first
-        scroll_to(fig)
-        page.wait_for_function("(img) => img.complete && img.naturalWidth > 0", arg=fig.element_handle(),
-                               timeout=15_000)
+        wait_decoded(pngs, f"{name}: the first PNG output")
         shot("figure", outputs.locator(".jp-CodeCell", has=page.locator(PNG_IMG)).first)
 
         if want_slider:
@@ -286,9 +311,8 @@ def test_chapter_in_browser(name, lab, browser):
                 rf"^\s*{re.escape(cfg['slider'])}\s*$"))) if cfg["slider"] else cells
             cell = named.first if named.count() else cells.first
             scroll_to(cell)
+            wait_decoded(cell.locator(".jp-OutputArea-output img"), f"{name}: the slider cell's image")
             img = cell.locator(".jp-OutputArea-output img").first
-            page.wait_for_function("(img) => img.complete && img.naturalWidth > 0", arg=img.element_handle(),
-                                   timeout=15_000)
             src0, px0 = image_state(img)
             shot("slider_before", cell)
             r0, r1 = move_slider(page, cell, cfg["slider"])
@@ -315,7 +339,7 @@ def test_chapter_in_browser(name, lab, browser):
             scroll_to(canvas.first)
             page.wait_for_function("(c) => c.getBoundingClientRect().width > 100 && "
                                    "c.getBoundingClientRect().height > 100", arg=canvas.first.element_handle(),
-                                   timeout=60_000)
+                                   timeout=90_000, polling=500)  # an interval: rAF may stall
             page.wait_for_timeout(8_000)  # let the viewer load the recording and draw
             shot("rerun", outputs.locator(".jp-CodeCell", has=page.locator(".jp-OutputArea-output canvas")).first)
             box = canvas.first.bounding_box()
