@@ -1,7 +1,9 @@
 """Checkpoints that hold their config (layer 3): save, read, restore for resuming.
 
 A checkpoint is one ``torch.save`` dict: format version, the TrainConfig as a dict, the
-step, both networks' state_dicts, the optimiser state, the loss history and validations.
+step, both networks' state_dicts, the optimiser state, the loss history and validations, and
+(runs with ``TrainConfig.ema``) the weight average's state under ``"average"``: the networks
+it averages are the ones trained on; :func:`inference_weights` picks the averaged ones.
 """
 from __future__ import annotations
 
@@ -13,13 +15,17 @@ VERSION = 1
 RESUMABLE_CHANGES = {"steps", "val_every", "checkpoint_every", "device"}
 
 
-def save(out_dir: Path, cfg, depth_net, pose_net, optimizer, step: int, history, validation) -> Path:
-    """Write ``step_XXXXXX.pt`` and ``last.pt`` under out_dir; returns the step file's path."""
+def save(out_dir: Path, cfg, depth_net, pose_net, optimizer, step: int, history, validation,
+         average=None) -> Path:
+    """Write ``step_XXXXXX.pt`` and ``last.pt`` under out_dir; returns the step file's path.
+    ``average``: the run's WeightAverage (None: the run has none)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     state = {"version": VERSION, "config": cfg.to_dict(), "step": step,
              "depth_net": depth_net.state_dict(), "pose_net": pose_net.state_dict(),
              "optimizer": None if optimizer is None else optimizer.state_dict(),
              "history": history, "validation": validation}
+    if average is not None:
+        state["average"] = average.state_dict()
     path = out_dir / f"step_{step:06d}.pt"
     torch.save(state, path)
     torch.save(state, out_dir / "last.pt")
@@ -47,8 +53,16 @@ def load_weights(net, weights, what: str, path) -> None:
                          f"({first.strip()})") from None
 
 
-def restore(path, cfg, depth_net, pose_net, optimizer):
-    """Load a checkpoint into the given networks and optimiser to continue training.
+def inference_weights(state: dict) -> tuple[dict, dict]:
+    """(DepthNet, PoseNet) state_dicts a checkpoint's model is: the weight average's when the
+    run kept one, else the trained networks'."""
+    source = state.get("average") or state
+    return source["depth_net"], source["pose_net"]
+
+
+def restore(path, cfg, depth_net, pose_net, optimizer, average=None):
+    """Load a checkpoint into the given networks, optimiser and WeightAverage (None: the run
+    has none) to continue training.
 
     Returns (step, history, validation). The checkpoint's config must equal ``cfg`` except
     for the fields in RESUMABLE_CHANGES, else a ValueError lists the differences.
@@ -64,6 +78,10 @@ def restore(path, cfg, depth_net, pose_net, optimizer):
     load_weights(pose_net, state["pose_net"], f"PoseNet({cfg.pose_encoder!r})", path)
     if optimizer is not None and state["optimizer"] is not None:
         optimizer.load_state_dict(_regrouped(state["optimizer"], optimizer))
+    if average is not None:
+        if "average" not in state:
+            raise ValueError(f"checkpoint: {path} holds no weight average to resume (TrainConfig.ema)")
+        average.load_state_dict(state["average"])
     return state["step"], list(state["history"]), list(state["validation"])
 
 

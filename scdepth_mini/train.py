@@ -19,6 +19,7 @@ from tqdm.auto import tqdm
 
 import scdepth_mini.checkpoint as ckpt
 import scdepth_mini.distributed as distributed
+from scdepth_mini.averaging import WeightAverage
 from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, normalize, render_sequence
 from scdepth_mini.data.scenes import MAX_DEPTH
 from scdepth_mini.data.snippets import SnippetDataset, collate
@@ -64,6 +65,7 @@ class TrainConfig:
     loss: LossConfig = field(default_factory=LossConfig)
     val_every: int = 100             # steps between validations (0: only at the end)
     checkpoint_every: int = 0        # steps between checkpoints (0: only at the end)
+    ema: float = 0.0                 # decay of a moving average of the weights (0: off, as the authors)
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
 
@@ -81,6 +83,8 @@ class TrainConfig:
             value = getattr(self, name)
             if not (isinstance(value, float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"TrainConfig.{name}: expected a positive float, got {value!r}")
+        if not (isinstance(self.ema, float) and 0.0 <= self.ema < 1.0):
+            raise ValueError(f"TrainConfig.ema: expected a float in [0, 1) (0: no weight average), got {self.ema!r}")
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:
@@ -116,7 +120,7 @@ PRESETS = {
 
 @dataclass(frozen=True)
 class TrainResult:
-    """depth_net, pose_net (eval mode); history: one dict of loss terms per step;
+    """depth_net, pose_net (eval mode; the weight average's when ``config.ema`` > 0); history: one dict of loss terms per step;
     validation: list of (step, metrics dict); checkpoint: path of the last checkpoint or None."""
     depth_net: DepthNet
     pose_net: PoseNet
@@ -230,14 +234,19 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
     torchrun each process trains on its slice of every batch; rank 0 validates and saves.
     With ``cfg.pose_source == "gt"`` the warps use the snippets' true poses: PoseNet is not
     run and keeps its initial weights, and DepthNet learns depth in units of
-    :func:`gt_pose_unit` metres.
+    :func:`gt_pose_unit` metres. With ``cfg.ema`` > 0 the networks' weights are averaged
+    after every step (:class:`~scdepth_mini.averaging.WeightAverage`); validation and the
+    result use the averaged networks, checkpoints hold both.
     """
     world, device = distributed.setup(resolve_device(cfg.device))
     depth_net, pose_net = build_networks(cfg, device)
     optimizer = build_optimizer(cfg, depth_net, pose_net)
+    nets = {"depth_net": depth_net, "pose_net": pose_net}
+    average = WeightAverage(nets, cfg.ema) if cfg.ema else None
     start, history, validation = 0, [], []
     if resume is not None:
-        start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer)
+        start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer, average)
+    result = average.nets if average is not None else nets  # the model the run delivers
     model = distributed.wrap(SnippetModel(depth_net, pose_net if cfg.pose_source == "net" else None), world, device)
     data, val_seq = datasets(cfg)
     out = Path(out_dir) if out_dir is not None and world.is_main else None
@@ -249,20 +258,24 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
         data.epoch = step // max(len(data) // cfg.batch_size, 1)
         items = distributed.shard(batch_indices(len(data), cfg.batch_size, cfg.seed, step), world)
         terms = train_step(model, collate([data[i] for i in items]), cfg, optimizer, device)
+        if average is not None:
+            average.update(nets)
         history.append(distributed.mean_over_ranks(terms, world, device))
         bar.set_postfix({k: f"{v:.3f}" for k, v in history[-1].items()})
         done = step + 1
         if world.is_main and ((cfg.val_every and done % cfg.val_every == 0) or done == cfg.steps):
-            validation.append((done, validate_depth(depth_net, val_seq)))
+            validation.append((done, validate_depth(result["depth_net"], val_seq)))
         if out is not None and ((cfg.checkpoint_every and done % cfg.checkpoint_every == 0) or done == cfg.steps):
-            last = ckpt.save(out, cfg, depth_net, pose_net, optimizer, done, history, validation)
+            last = ckpt.save(out, cfg, depth_net, pose_net, optimizer, done, history, validation, average)
     distributed.barrier(world)
     model.eval()
-    return TrainResult(depth_net, pose_net, cfg, history, validation, last, time.perf_counter() - t0)
+    return TrainResult(result["depth_net"].eval(), result["pose_net"].eval(), cfg, history, validation, last,
+                       time.perf_counter() - t0)
 
 
 def load_checkpoint(path, device: str = "cpu", encoder: "str | None" = None):
-    """(DepthNet, PoseNet, TrainConfig) in eval mode from a checkpoint file.
+    """(DepthNet, PoseNet, TrainConfig) in eval mode from a checkpoint file (the averaged
+    weights when the run kept a weight average, ``TrainConfig.ema``).
 
     ``encoder``: the DepthNet encoder the caller expects; a different one is a clear error.
     """
@@ -272,6 +285,7 @@ def load_checkpoint(path, device: str = "cpu", encoder: "str | None" = None):
         raise ValueError(f"checkpoint: {path} holds a DepthNet with encoder {cfg.encoder!r}, "
                          f"not the requested {encoder!r}")
     depth_net, pose_net = DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales), PoseNet(cfg.pose_encoder)
-    ckpt.load_weights(depth_net, state["depth_net"], f"DepthNet({cfg.encoder!r})", path)
-    ckpt.load_weights(pose_net, state["pose_net"], f"PoseNet({cfg.pose_encoder!r})", path)
+    depth_weights, pose_weights = ckpt.inference_weights(state)  # the averaged ones when the run kept them
+    ckpt.load_weights(depth_net, depth_weights, f"DepthNet({cfg.encoder!r})", path)
+    ckpt.load_weights(pose_net, pose_weights, f"PoseNet({cfg.pose_encoder!r})", path)
     return depth_net.to(device).eval(), pose_net.to(device).eval(), cfg

@@ -42,6 +42,7 @@ LAYERS = {
     "evaluate": 3,  # scdepth-mini eval: a checkpoint on a held-out sequence (uses train's loader)
     "distributed": 2,  # DDP set-up for torchrun (torch only)
     "checkpoint": 2,  # save / read / restore training state (torch only; used by train)
+    "averaging": 2,  # WeightAverage: a moving average of the weights (torch only; used by train)
     "course": 3,
     "fusion": 3,
     "slam.system": 3,

@@ -68,6 +68,8 @@ def _add_train(sub) -> None:
     p.add_argument("--rectify", choices=("orb", "gt"), help="weak rectification of the sources (Table 4 WR)")
     p.add_argument("--train-sequences", type=int, help="training videos (scene layouts), frames split over them")
     p.add_argument("--offset", type=int, help="sources at t ± offset frames (more baseline for slow cameras)")
+    p.add_argument("--ema", type=float, metavar="D",
+                   help="decay of a moving average of the weights, e.g. 0.99 (not in the paper; default 0 = off)")
     p.add_argument("--pose-source", choices=("net", "gt"),
                    help="poses of the warps: PoseNet (default) or the true ones (diagnostic: perfect ego-motion)")
     p.set_defaults(func=_train)
@@ -89,7 +91,7 @@ def _train_config(args: argparse.Namespace):
                                   pose_lr=args.pose_lr,
                                   encoder=args.encoder, seed=args.seed, device=args.device,
                                   rectify=args.rectify, train_sequences=args.train_sequences,
-                                  offset=args.offset, pose_source=args.pose_source).items()
+                                  offset=args.offset, pose_source=args.pose_source, ema=args.ema).items()
             if v is not None}
     if args.size:
         over["height"], over["width"] = args.size
