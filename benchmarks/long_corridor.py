@@ -4,7 +4,7 @@ Trains the tiny DepthNet/PoseNet with the corridor recipe (CORRIDOR, shared with
 ablation and the bounds) plus two changes that each lowered the mean AbsRel of three held-out
 videos at 800 steps (probe, seeds 0 and 1, 10 layouts): two loss scales (0.1257 → 0.1191,
 1.3× the step time), PoseNet at its own learning rate 2e-3 (→ 0.1208, no extra time), both
-(→ 0.1169). The default 1000 steps cost about as much as 1300 single-scale ones. A third,
+(→ 0.1169). 1000 two-scale steps cost about as much as 1300 single-scale ones. A third,
 not in the paper: the pose-cycle term (``LossConfig.w_pose_cycle`` 0.5, tying PoseNet's two
 passes of a pair together) lowered that mean from 0.1164 / 0.1174 to 0.1128 / 0.1123 (probe,
 800 steps, seeds 0 / 1) at no extra time; ``--pose-cycle 0`` turns it off. It
@@ -20,9 +20,15 @@ frames (``--train-sequences``): the same rendering cost as one layout of 300. On
 ten lowered the mean AbsRel of three held-out videos from 0.137 to 0.129 (probe, 800 steps,
 seed 0); ten → twenty from 0.1205 to 0.1037 (probe, 1000 steps, one thread; 30 and 60
 layouts gave 0.1190 and 0.1360), and the car's share of that error from 18 % to 14 %.
+A fourth, not in the paper: the result is a moving average of the weights (``--ema 0.99``,
+``TrainConfig.ema``). The raw network's held-out error swings from one hundred steps to the next;
+in probes (one thread, 2026-12-17, training seeds 0 / 1) the average lowered seed 1000's AbsRel
+at 1200 steps from 0.120 / 0.150 to 0.116 / 0.134 and the three-video mean from 0.099 / 0.119
+to 0.097 / 0.108. Averaged, seed 1000 gained from 1000 to 1200 steps (0.123 / 0.139 →
+0.116 / 0.134), then little (1400: 0.117 / 0.127; 1600: 0.120 / 0.129), hence the default 1200.
 Writes outputs/bench/corridor.json.
-Usage: python benchmarks/long_corridor.py [--steps 1000] [--train-sequences 20] [--lr 5e-4]
-                                          [--pose-lr 2e-3] [--num-scales 2] [--pose-cycle 0.5]
+Usage: python benchmarks/long_corridor.py [--steps 1200] [--train-sequences 20] [--lr 5e-4]
+                                          [--pose-lr 2e-3] [--num-scales 2] [--pose-cycle 0.5] [--ema 0.99]
 """
 from __future__ import annotations
 
@@ -42,13 +48,13 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 
 
 def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
-                 pose_cycle: float = 0.0) -> dict:
+                 pose_cycle: float = 0.0, ema: float = 0.0) -> dict:
     from dataclasses import replace
 
     from scdepth_mini.evaluate import evaluate_networks
     from scdepth_mini.train import TrainConfig, train
     cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "train_sequences": train_sequences, "lr": lr,
-                                             "pose_lr": pose_lr})
+                                             "pose_lr": pose_lr, "ema": ema})
     cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle))
     t0 = time.perf_counter()
     res = train(cfg, progress=True)
@@ -64,23 +70,26 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
             f"corridor_a1_3_videos_{LONG_FRAMES}_frames": round(long["a1"], 4),
             "corridor_setting": f"{cfg.height}x{cfg.width}, tiny, {steps} steps, lr {cfg.lr}, "
                                 f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s), pose cycle {pose_cycle}, "
+                                f"weight average {ema or 'off'}, "
                                 f"batch {cfg.batch_size}, "
                                 f"{cfg.train_frames} frames from {train_sequences} layout(s)"}
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--steps", type=int, default=1200)
     ap.add_argument("--train-sequences", type=int, default=20, help="training layouts (frames split over them)")
     ap.add_argument("--lr", type=float, default=CORRIDOR["lr"], help="Adam learning rate")
     ap.add_argument("--pose-lr", type=float, default=2e-3, help="PoseNet's learning rate (0: the same as --lr)")
     ap.add_argument("--num-scales", type=int, default=2, help="loss scales (1: the release's single scale)")
     ap.add_argument("--pose-cycle", type=float, default=0.5,
                     help="weight of the pose-cycle term (not in the paper; 0: off)")
+    ap.add_argument("--ema", type=float, default=0.99,
+                    help="decay of the moving average of the weights (not in the paper; 0: off)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales, args.pose_lr or None,
-                           args.pose_cycle)
+                           args.pose_cycle, args.ema)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"}}

@@ -317,7 +317,9 @@ md("""
 >   for 800 steps — the only way to get there on 2 CPU cores in minutes. Their later
 >   Lightning rewrite uses $\\gamma = 0.1$ instead of 0.5. Both networks share one learning
 >   rate, as the authors do; `TrainConfig(pose_lr=...)` gives PoseNet its own (chapter 9's
->   corridor benchmark uses 4×).
+>   corridor benchmark uses 4×). The authors keep the last step's weights;
+>   `TrainConfig(ema=0.99)` (off by default) delivers an exponential moving average of them
+>   instead, which chapter 9's benchmark uses and measures.
 """)
 
 md("""

@@ -446,6 +446,32 @@ in the training set is one part (its share falls from 10 to 20 layouts, then sta
 on 20 layouts since then, so
 its line below is not like for like with the ladder's rows (10 layouts, 1500 steps).
 
+The raw network's error also swings *within* one run. Evaluated every 200 steps (probes,
+2026-12-17, one thread each, training seeds 0 and 1), seed 1000's AbsRel went 0.165, 0.150,
+0.120, 0.125, 0.128 (steps 800 to 1600) and 0.148, 0.158, 0.150, 0.135, 0.145: at these
+learning rates Adam keeps jumping around the minimum it is heading for. A **moving average of
+the weights**, $\bar\theta \leftarrow 0.99\,\bar\theta + 0.01\,\theta$ after every step
+(`TrainConfig(ema=0.99)`, not in the paper; a window of about 100 steps), averages the jumps
+out: 0.125, 0.123, 0.116, 0.117, 0.120 and 0.142, 0.139, 0.134, 0.127, 0.129; over the
+200-frame videos at 1600 steps 0.088 → 0.077 and 0.104 → 0.083. Slower averages (0.995,
+0.998) lag behind a network that is still learning; twice the depth network's learning rate
+with the average was no better (0.129 and 0.131 at 1200 steps). The benchmark has trained
+1200 steps and delivered the average since then. Run by the benchmark on one machine on one
+day (2026-12-17, two threads), the recipe before (1000 steps, no average) gave seed 1000 an
+AbsRel of 0.1329, the three-video mean 0.1107 and the 200-frame mean 0.0932; the new one
+0.1203, 0.1013 and 0.0807. The earlier record of 0.1102 on seed 1000 was the recipe before on
+2026-12-16's machine (1.02 training steps/s, against 2.4 on this one): another draw of the
+noise above, not a better model.
+
+What the budget allows at all, on the benchmark's data (20 layouts, the average, one thread;
+probes): trained on the **true depth**, the same network reaches an AbsRel on seed 1000 of
+0.098 at 1000 steps, 0.091 at 1200, 0.084 at 1400 and 0.083 at 1600; trained
+self-supervised with the **true poses**, 0.122 at 1000 and at 1200 steps, about what it
+reaches with PoseNet. On this video PoseNet's errors cost little, learning from photometric
+error costs about 0.03 (with true poses the oncoming car carries a fifth of the three videos' error), and
+the issue's target of 0.08 lies below what the same network learns from the true depth in
+the same number of steps.
+
 How much the held-out figure depends on the video: in 40 frames (24 m of driving) the
 oncoming car passes the camera in about half the frames and fills a few per cent of the
 pixels, but it carries a large share of the AbsRel (printed below). The self-supervised
