@@ -464,13 +464,14 @@ AbsRel of 0.1329, the three-video mean 0.1107 and the 200-frame mean 0.0932; the
 noise above, not a better model.
 
 What the budget allows at all, on the benchmark's data (20 layouts, the average, one thread;
-probes): trained on the **true depth**, the same network reaches an AbsRel on seed 1000 of
-0.098 at 1000 steps, 0.091 at 1200, 0.084 at 1400 and 0.083 at 1600; trained
-self-supervised with the **true poses**, 0.122 at 1000 and at 1200 steps, about what it
-reaches with PoseNet. On this video PoseNet's errors cost little, learning from photometric
-error costs about 0.03 (with true poses the oncoming car carries a fifth of the three videos' error), and
-the issue's target of 0.08 lies below what the same network learns from the true depth in
-the same number of steps.
+probes): trained on the **true depth** at the recipe's learning rate (5e-4), the same network
+reaches an AbsRel on seed 1000 of 0.098 at 1000 steps and 0.091 at 1200; at 1e-3, 0.074 and
+0.071 (at 2e-3 it is unstable: 0.136 at 800 steps, 0.077 at 1200). Trained self-supervised
+with the **true poses**, it reaches 0.122 at 1000 and at 1200 steps, about what it reaches with
+PoseNet; twice the learning rate did not help the PoseNet runs (above). So the network and
+the budget allow the issue's target of 0.08 when the depth is given; what is missing is what
+the photometric error does not teach in that many steps, about 0.05 on this video (with true
+poses the oncoming car carries a fifth of the three videos' error).
 
 How much the held-out figure depends on the video: in 40 frames (24 m of driving) the
 oncoming car passes the camera in about half the frames and fills a few per cent of the
