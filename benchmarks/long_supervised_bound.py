@@ -16,6 +16,10 @@ errors cost; the gap between it and the supervised row is what the photometric l
 The third kind (``posenet``) is that PoseNet run itself, the same recipe and budget, so the
 three rows form a like-for-like ladder (long_corridor.py's run may use its own extra settings).
 
+The supervised row trains at the recipe's learning rate (5e-4), which is not the best one for
+supervised training: in probes (2026-12-17; 20 layouts, weight average 0.99, one thread) 1e-3
+gave seed 1000 an AbsRel of 0.071 at 1200 steps against 0.091 at 5e-4, so this bound is loose.
+
 Usage: python benchmarks/long_supervised_bound.py [--steps 1500] [--train-sequences 1 10] [--eval-videos 3]
            [--kinds supervised "gt poses" posenet]
 A run of some kinds keeps the last record's rows of the other kinds when its title (steps,
