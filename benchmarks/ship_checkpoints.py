@@ -70,6 +70,9 @@ def ship(name: str, args: str, run_dir: "Path | None" = None) -> dict:
             raise SystemExit(f"{run_dir}: its config is not the one `{' '.join(cmd)}` gives: {diff}")
         minutes = json.loads((Path(run_dir) / "history.json").read_text())["seconds"] / 60  # the training loop
     state["optimizer"] = None  # keep the loss history (small) for the training-curve plots
+    from scdepth_mini.checkpoint import inference_weights  # a run with TrainConfig.ema ships its average
+    state["depth_net"], state["pose_net"] = inference_weights(state)
+    state.pop("average", None)
     for net in ("depth_net", "pose_net"):  # float16 storage halves the file; loading casts back
         state[net] = {k: v.half() if v.is_floating_point() else v for k, v in state[net].items()}
     ASSETS.mkdir(parents=True, exist_ok=True)

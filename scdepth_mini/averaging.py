@@ -1,11 +1,11 @@
-"""An exponential moving average of the networks' weights (layer 3; not in the paper).
+"""An exponential moving average of the networks' weights (layer 2, torch only; not in the paper).
 
 Adam at the learning rates that train the tiny networks within minutes leaves the weights of
 any one step noisy: on the corridor recipe, the held-out AbsRel of the raw DepthNet moved by up
 to 0.03 between evaluations 200 steps apart (0.165, 0.150, 0.120, 0.125, 0.128 at steps 800 …
-1600), that of the average with d = 0.99 by at most 0.007 (0.125, 0.123, 0.116, 0.117, 0.120). The average ``θ̄ ← d·θ̄ + (1 − d)·θ`` after every step
-(Polyak averaging with an exponential window of about 1/(1 − d) steps) is a smoother, usually
-better, model at no cost in steps. BatchNorm's running statistics are averaged the same way;
+1600), that of the average with d = 0.99 by at most 0.007 (0.125, 0.123, 0.116, 0.117, 0.120).
+The average ``θ̄ ← d·θ̄ + (1 − d)·θ`` after every step (Polyak averaging with an exponential
+window of about 1/(1 − d) steps) is a smoother, usually better, model at no cost in steps. BatchNorm's running statistics are averaged the same way;
 its step counters are copied.
 
 The decay warms up as ``min(d, (1 + n) / (10 + n))`` after n updates, so that a short run's
@@ -61,6 +61,9 @@ class WeightAverage:
         if state.get("decay") != self.decay:
             raise ValueError(f"WeightAverage.load_state_dict: decay {state.get('decay')!r} saved, "
                              f"{self.decay!r} requested")
+        missing = sorted(set(self.nets) - set(state))
+        if missing:
+            raise ValueError(f"WeightAverage.load_state_dict: the saved state has no {missing}")
         for name, net in self.nets.items():
             net.load_state_dict(state[name])
         self.updates = int(state["updates"])

@@ -69,6 +69,8 @@ def test_average_errors_and_state_round_trip():
     again.load_state_dict(avg.state_dict())
     assert again.updates == 1 and all(torch.equal(a, b) for a, b in zip(
         again.nets["net"].state_dict().values(), avg.nets["net"].state_dict().values()))
+    with pytest.raises(ValueError, match=r"the saved state has no \['other'\]"):
+        WeightAverage({"other": small_net()}, 0.9).load_state_dict(avg.state_dict())
     with pytest.raises(ValueError, match="decay 0.9 saved, 0.5 requested"):
         WeightAverage({"net": net}, 0.5).load_state_dict(avg.state_dict())
 
@@ -111,3 +113,23 @@ def test_cli_ema(tmp_path):
     assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
                      "--ema", "0.95"]) == 0
     assert load_checkpoint(tmp_path / "last.pt")[2].ema == 0.95
+
+
+def test_shipping_an_averaged_run_stores_the_average(tmp_path, monkeypatch):
+    """benchmarks/ship_checkpoints.py keeps only the weights a checkpoint's model is (float16)."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import ship_checkpoints
+    from scdepth_mini import cli
+    args = "--preset cpu-tiny --size 64x96 --steps 2 --ema 0.9"
+    assert cli.main(["train", *args.split(), "--out", str(tmp_path / "run")]) == 0
+    monkeypatch.setattr(ship_checkpoints, "ASSETS", tmp_path / "assets")
+    monkeypatch.setattr(ship_checkpoints, "record_metrics", lambda name, record: record)
+    ship_checkpoints.ship("tiny_avg", args, run_dir=tmp_path / "run")
+    shipped = torch.load(tmp_path / "assets" / "tiny_avg.pt", weights_only=False)
+    run = torch.load(tmp_path / "run" / "last.pt", weights_only=False)
+    assert "average" not in shipped
+    for k, v in run["average"]["depth_net"].items():
+        expected = v.half() if v.is_floating_point() else v
+        assert torch.equal(shipped["depth_net"][k], expected)
