@@ -453,8 +453,9 @@ learning rates Adam keeps jumping around the minimum it is heading for. A **movi
 the weights**, $\bar\theta \leftarrow 0.99\,\bar\theta + 0.01\,\theta$ after every step
 (`TrainConfig(ema=0.99)`, not in the paper; a window of about 100 steps), averages the jumps
 out: 0.125, 0.123, 0.116, 0.117, 0.120 and 0.142, 0.139, 0.134, 0.127, 0.129; over the
-200-frame videos at 1600 steps 0.088 → 0.077 and 0.104 → 0.083. Slower averages (0.995,
-0.998) lag behind a network that is still learning; twice the depth network's learning rate
+200-frame videos at 1600 steps 0.088 → 0.077 and 0.104 → 0.083. A slower average, 0.995,
+was about as good from 1200 steps on and worse before; 0.998 lags far behind a network that
+is still learning (0.30 at 800 steps, 0.15 at 1600); twice the depth network's learning rate
 with the average was no better (0.129 and 0.131 at 1200 steps). The benchmark has trained
 1200 steps and delivered the average since then. Run by the benchmark on one machine on one
 day (2026-12-17, two threads), the recipe before (1000 steps, no average) gave seed 1000 an
