@@ -171,7 +171,11 @@ class TestKitti:
     def test_scale_alignments_fix_pure_scale(self, align):
         gt = circle(401, 250.0)
         t, r = kitti_odometry_errors(gt, scaled(gt, 0.5), align)
-        assert t < 1e-9 and r < 1e-6
+        # t fails without the alignment; r checks that the alignment adds no rotation, down to
+        # its floor, arccos of a cosine a few ulps below 1: k ulps (1.1e-16 each) give
+        # sqrt(2·k·1.1e-16) rad, 1.5e-6° for k = 3 on a 100-m segment (7dof's SVD rotation
+        # left 1.01e-6 on one CPU, so the old bound of 1e-6 sat below the floor)
+        assert t < 1e-9 and r < 1e-5
 
     def test_se3_alignment_changes_nothing(self):
         gt = circle(401, 100.0)

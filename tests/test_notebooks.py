@@ -165,6 +165,10 @@ def test_notebook_committed_clean(path: Path):
     dupes = sorted({i for i in ids if ids.count(i) > 1})
     assert not dupes, f"{path.name}: duplicate cell ids {dupes}"
     for i, cell in enumerate(nb.cells):
+        # a control character in a cell is a lost backslash: "\\theta" written as "\theta" in a
+        # generator's string gives a tab and "heta", "\\bar" a backspace (only \n belongs in a cell)
+        bad = sorted({hex(ord(ch)) for ch in cell.source if ord(ch) < 32 and ch != "\n"})
+        assert not bad, f"{path.name}: cell {i} (id {cell.id}) holds control characters {bad}"
         if cell.cell_type == "code":
             assert not cell.get("outputs"), f"{path.name}: cell {i} (id {cell.id}) has committed outputs"
             assert cell.get("execution_count") is None, \
@@ -195,6 +199,10 @@ def _load(path: Path):
 
 @pytest.mark.parametrize("generator", GENERATORS, ids=lambda p: p.stem)
 def test_generator_matches_committed_notebook(generator: Path):
+    import warnings
+    with warnings.catch_warnings():  # an invalid escape ("\\l" in a non-raw string) is an error here
+        warnings.simplefilter("error")
+        compile(generator.read_text(encoding="utf-8"), str(generator), "exec")
     module = _load(generator)
     if not (hasattr(module, "TARGET") and hasattr(module, "render")):
         pytest.skip(f"{generator.name} defines no TARGET/render()")

@@ -450,7 +450,7 @@ The raw network's error also swings *within* one run. Evaluated every 200 steps 
 2026-12-17, one thread each, training seeds 0 and 1), seed 1000's AbsRel went 0.165, 0.150,
 0.120, 0.125, 0.128 (steps 800 to 1600) and 0.148, 0.158, 0.150, 0.135, 0.145: at these
 learning rates Adam keeps jumping around the minimum it is heading for. A **moving average of
-the weights**, $\bar\theta \leftarrow 0.99\,\bar\theta + 0.01\,\theta$ after every step
+the weights**, $\\bar\\theta \\leftarrow 0.99\\,\\bar\\theta + 0.01\\,\\theta$ after every step
 (`TrainConfig(ema=0.99)`, not in the paper; a window of about 100 steps), averages the jumps
 out: 0.125, 0.123, 0.116, 0.117, 0.120 and 0.142, 0.139, 0.134, 0.127, 0.129; over the
 200-frame videos at 1600 steps 0.088 → 0.077 and 0.104 → 0.083. A slower average, 0.995,
