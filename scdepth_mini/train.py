@@ -120,8 +120,9 @@ PRESETS = {
 
 @dataclass(frozen=True)
 class TrainResult:
-    """depth_net, pose_net (eval mode; the weight average's when ``config.ema`` > 0); history: one dict of loss terms per step;
-    validation: list of (step, metrics dict); checkpoint: path of the last checkpoint or None."""
+    """depth_net, pose_net (eval mode; the weight average's when ``config.ema`` > 0); history:
+    one dict of loss terms per step; validation: list of (step, metrics dict); checkpoint: path
+    of the last checkpoint or None."""
     depth_net: DepthNet
     pose_net: PoseNet
     config: TrainConfig
@@ -268,8 +269,8 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
         if out is not None and ((cfg.checkpoint_every and done % cfg.checkpoint_every == 0) or done == cfg.steps):
             last = ckpt.save(out, cfg, depth_net, pose_net, optimizer, done, history, validation, average)
     distributed.barrier(world)
-    model.eval()
-    return TrainResult(result["depth_net"].eval(), result["pose_net"].eval(), cfg, history, validation, last,
+    model.eval()  # the averaged networks are in eval mode from the start
+    return TrainResult(result["depth_net"], result["pose_net"], cfg, history, validation, last,
                        time.perf_counter() - t0)
 
 

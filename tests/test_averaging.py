@@ -76,9 +76,8 @@ def test_average_errors_and_state_round_trip():
 
 
 def tiny(**kw):
-    base = dict(height=64, width=96, train_frames=8, val_frames=4, steps=4, batch_size=2, val_every=0,
-                num_moving=0, ema=0.9)
-    return TrainConfig.preset("cpu-tiny", **{**base, **kw})
+    from test_train import tiny as train_tiny  # test_train's tiny run, with a weight average
+    return train_tiny(**{"ema": 0.9, **kw})
 
 
 def test_config_rejects_bad_decays():

@@ -203,8 +203,8 @@ def wait_decoded(images, what: str, timeout: float = IMAGE_TIMEOUT):
     """Scroll the first of ``images`` (a Locator) into view and poll until it has decoded (complete,
     non-zero natural width). The locator is resolved afresh on each poll, so an output that
     replaces its ``<img>`` is followed; polling from Python rather than the page's animation frames
-    keeps working while the page's main thread is busy (a rerun viewer compiling its wasm on a
-    slow 2-core machine held one 15-second in-page wait past its limit in CI)."""
+    keeps working while the page's main thread is busy (a 15-second in-page wait timed out once in
+    CI on ch11, whose rerun viewer loads at the same time; the cause was not reproduced)."""
     t0, state = time.monotonic(), None
     while time.monotonic() - t0 < timeout:
         try:
