@@ -3,6 +3,9 @@
 ``score`` renders the held-out layouts seed 1000, 1001, … (never trained on), predicts depth
 and computes the paper-protocol errors with per-frame median scaling, as ``scdepth-mini eval``
 does, plus the share of the AbsRel that sits on the moving object (``mover_share``).
+``error_split`` cuts one video's AbsRel into the mover's part and static depth ranges (parts
+that add up to the AbsRel ``depth_errors`` reports), and ``mover_landscape`` shows the
+photometric error on the mover's pixels as its predicted depth is scaled.
 """
 from __future__ import annotations
 
@@ -29,12 +32,123 @@ def score(depth_net, cfg, eval_videos: int, frames: int = 40) -> dict:
             "abs_rel_seed1000": rows[0][0], "mover_share": statistics.mean(r[2] for r in rows)}
 
 
+def scaled_log_ratio(p: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """log(D̂·s / D) of one frame's valid pixels p, g (n,), s = median(g)/median(p), D̂·s clamped
+    to [1e-3, 80] as the paper protocol does; |exp(r) − 1| is each pixel's |D̂·s − D|/D."""
+    return np.log(np.clip(p * np.median(g) / np.median(p), 1e-3, 80) / g)
+
+
 def mover_share(pred: np.ndarray, gt: np.ndarray, motion: np.ndarray) -> float:
     """Fraction of the per-pixel |D̂·s − D|/D sum (s = per-frame median ratio, 0 < D < 80, no crop)
     that falls on moving-object pixels; pred, gt, motion (N,H,W)."""
     on, total = 0.0, 0.0
     for p, g, m in zip(pred, gt, motion):
         v = (g > 1e-3) & (g < 80)
-        rel = np.abs(np.clip(p * np.median(g[v]) / np.median(p[v]), 1e-3, 80) - g)[v] / g[v]
+        rel = np.abs(np.expm1(scaled_log_ratio(p[v], g[v])))
         on, total = on + rel[m[v].astype(bool)].sum(), total + rel.sum()
     return float(on / total)
+
+
+DEPTH_RANGES = (0.0, 5.0, 10.0, 20.0, 40.0, 80.0)  # metres: the static pixels' depth ranges of error_split
+
+
+def error_split(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti") -> dict:
+    """One video's paper-protocol AbsRel (per-frame median scaling) cut into parts that add up to it.
+
+    pred: (N,1,h,w) predicted depth (tensor, any size: resized as ``depth_errors`` does);
+    gt: (N,H,W) metres; motion: (N,H,W) bool, the mover's pixels. AbsRel is a mean over frames
+    of per-frame means, so a region's part is the mean over frames of (its |rel| sum / the frame's
+    valid pixels). Returns {"abs_rel", "frames": [{"abs_rel", "mover_pixels"}], "parts": [{"region",
+    "part", "pixels", "abs_rel", "log_bias"}]}: the mover, then static pixels by ``DEPTH_RANGES``;
+    pixels = the region's fraction of valid pixels, abs_rel its own mean |rel|, log_bias its mean
+    log(D̂·s/D) (> 0: predicted too far).
+    """
+    from scdepth_mini.metrics.depth import resize_pred, valid_mask
+    gt_t = torch.as_tensor(gt, dtype=torch.float32)[:, None]
+    pred = resize_pred(torch.as_tensor(pred, dtype=torch.float32), tuple(gt_t.shape[-2:])).numpy()[:, 0]
+    valid = valid_mask(gt_t, dataset).numpy()[:, 0]
+    regions = [("mover", None)] + [(f"static {a:g}-{b:g} m", (a, b)) for a, b in zip(DEPTH_RANGES, DEPTH_RANGES[1:])]
+    sums = {name: np.zeros(4) for name, _ in regions}  # part, pixel fraction (both per frame), log r and |rel| sums
+    counts, frames = dict.fromkeys(sums, 0), []
+    for p, g, m, v in zip(pred, gt, motion, valid):
+        r, g, m = scaled_log_ratio(p[v], g[v]), g[v], m[v].astype(bool)
+        rel = np.abs(np.expm1(r))
+        frames.append({"abs_rel": float(rel.mean()), "mover_pixels": float(m.mean())})
+        for name, rng in regions:
+            sel = m if rng is None else ~m & (g >= rng[0]) & (g < rng[1])
+            sums[name] += (rel[sel].sum() / rel.size, sel.mean(), r[sel].sum(), rel[sel].sum())
+            counts[name] += int(sel.sum())
+    n = len(frames)
+    parts = [{"region": name, "part": float(sums[name][0] / n), "pixels": float(sums[name][1] / n),
+              "abs_rel": float(sums[name][3] / max(counts[name], 1)),
+              "log_bias": float(sums[name][2] / max(counts[name], 1))} for name, _ in regions]
+    return {"abs_rel": float(np.mean([f["abs_rel"] for f in frames])), "frames": frames, "parts": parts}
+
+
+LANDSCAPE_FACTORS = (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.2, 1.5)
+
+
+def mover_landscape(depth_net, pose_net, seq, loss_cfg, factors=LANDSCAPE_FACTORS, min_pixels: float = 0.05) -> dict:
+    """The photometric error on the mover's pixels as its predicted depth is scaled by f.
+
+    For every frame t of ``seq`` (a rendered Sequence) whose mover fills ≥ ``min_pixels`` of the
+    image, both neighbours t±1 reconstruct t (PoseNet's T_src_tgt, the networks' depths, the mover's
+    pixels of target and source multiplied by f); the value is the mean of Eq. 2's map (before
+    any mask; ``loss_cfg`` gives λ and the structure term) over the target's mover pixels that land
+    inside the source. f = 1 is what the network predicts. ``true_factor`` is the median over those
+    pixels of D / (D̂·s), s = the frame's median ratio: where f would put the mover at its true depth
+    when PoseNet's scale equals s. Returns {"factors", "error", "frames", "true_factor"}.
+    """
+    from scdepth_mini.data import images_to_tensor
+    from scdepth_mini.data.tensors import normalize
+    from scdepth_mini.losses import photometric_map
+    from scdepth_mini.warp import inverse_warp
+    imgs, K = normalize(images_to_tensor(seq.images)), torch.as_tensor(seq.K, dtype=torch.float32)
+    motion = torch.as_tensor(seq.motion_masks)[:, None].float()  # (N,1,H,W)
+    frames = [t for t in range(1, len(seq) - 1) if float(motion[t].mean()) >= min_pixels]
+    errors, truth = np.zeros(len(factors)), []
+    with torch.no_grad():
+        for t in frames:
+            depth = {i: _full_size(depth_net(imgs[i:i + 1])) for i in (t - 1, t, t + 1)}
+            on = motion[t:t + 1] > 0.5
+            g, p = seq.depths[t], depth[t][0, 0].numpy()
+            truth.append(np.median(g[on[0, 0].numpy()] / (p[on[0, 0].numpy()] * np.median(g) / np.median(p))))
+            for k, f in enumerate(factors):
+                scale = {i: 1 + (f - 1) * motion[i:i + 1] for i in depth}
+                for s in (t - 1, t + 1):
+                    w = inverse_warp(imgs[s:s + 1], depth[t] * scale[t], pose_net(imgs[t:t + 1], imgs[s:s + 1]), K,
+                                     depth[s] * scale[s], loss_cfg.padding_mode, loss_cfg.profile)
+                    err = photometric_map(imgs[t:t + 1], w.img, loss_cfg.ssim_weight,
+                                          loss_cfg.structure if loss_cfg.use_ssim else None).mean(1, keepdim=True)
+                    sel = on & (w.valid > 0.5)
+                    errors[k] += float(err[sel].mean()) / (2 * len(frames)) if sel.any() else 0.0
+    return {"factors": list(factors), "error": [round(float(e), 4) for e in errors], "frames": frames,
+            "true_factor": round(float(np.median(truth)), 3) if truth else None}
+
+
+def _full_size(depth):
+    """A DepthNet output, or its full-size entry when it returns a list over scales."""
+    return depth[0] if isinstance(depth, (list, tuple)) else depth
+
+
+def true_networks(seq) -> "tuple[torch.nn.Module, torch.nn.Module]":
+    """Stand-ins for (DepthNet, PoseNet) that return ``seq``'s rendered depth (1,1,H,W) and true
+    T_src_tgt (1,4,4, metres) for frames of ``seq`` (normalised, as :func:`mover_landscape` passes
+    them): the landscape of the loss itself, without a network's errors."""
+    from scdepth_mini.data import images_to_tensor
+    from scdepth_mini.data.tensors import normalize
+    imgs = normalize(images_to_tensor(seq.images))
+    depths, T_w_c = torch.as_tensor(seq.depths)[:, None], torch.as_tensor(seq.T_w_c, dtype=torch.float32)
+
+    def frame(img):
+        return next(k for k in range(len(imgs)) if torch.equal(imgs[k], img[0]))
+
+    class TrueDepth(torch.nn.Module):
+        def forward(self, img):
+            return depths[frame(img)][None]
+
+    class TruePose(torch.nn.Module):
+        def forward(self, tgt, src):
+            return (torch.linalg.inv(T_w_c[frame(src)]) @ T_w_c[frame(tgt)])[None]
+
+    return TrueDepth(), TruePose()

@@ -26,6 +26,9 @@ in probes (one thread, 2026-12-17, training seeds 0 / 1) the average lowered see
 at 1200 steps from 0.120 / 0.150 to 0.116 / 0.134 and the three-video mean from 0.099 / 0.119
 to 0.097 / 0.108. Averaged, seed 1000 gained from 1000 to 1200 steps (0.123 / 0.139 →
 0.116 / 0.134), then little (1400: 0.117 / 0.127; 1600: 0.120 / 0.129), hence the default 1200.
+It also records where seed 1000's AbsRel sits (``_meta.details``: the car's part and the
+static depth ranges', per frame; the photometric error on the car's pixels as its depth is scaled,
+for the trained networks and for the true depth and poses).
 Writes outputs/bench/corridor.json.
 Usage: python benchmarks/long_corridor.py [--steps 1200] [--train-sequences 20] [--lr 5e-4]
                                           [--pose-lr 2e-3] [--num-scales 2] [--pose-cycle 0.5] [--ema 0.99]
@@ -39,7 +42,7 @@ from pathlib import Path
 
 import torch
 from figures import write_figures  # benchmarks/figures.py (the script's own folder)
-from heldout import score  # benchmarks/heldout.py
+from heldout import error_split, mover_landscape, score, true_networks  # benchmarks/heldout.py
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,7 +51,9 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 
 
 def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
-                 pose_cycle: float = 0.0, ema: float = 0.0) -> dict:
+                 pose_cycle: float = 0.0, ema: float = 0.0) -> "tuple[dict, dict]":
+    """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
+    AbsRel sits (``where_the_error_sits``)."""
     from dataclasses import replace
 
     from scdepth_mini.evaluate import evaluate_networks
@@ -72,7 +77,22 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
                                 f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s), pose cycle {pose_cycle}, "
                                 f"weight average {ema or 'off'}, "
                                 f"batch {cfg.batch_size}, "
-                                f"{cfg.train_frames} frames from {train_sequences} layout(s)"}
+                                f"{cfg.train_frames} frames from {train_sequences} layout(s)"}, where_the_error_sits(res, cfg)
+
+
+def where_the_error_sits(res, cfg) -> dict:
+    """Seed 1000's AbsRel cut into the oncoming car and static depth ranges, per frame, and the
+    photometric error on the car's pixels as its depth is scaled, for the trained networks and for
+    the true depth and poses (heldout.error_split, mover_landscape; book chapter 9 plots them)."""
+    from scdepth_mini.data import images_to_tensor, render_sequence
+    from scdepth_mini.inference import predict_depths
+    seq = render_sequence(cfg.scene, 40, cfg.height, cfg.width, seed=1000, num_moving=cfg.num_moving)
+    split = error_split(predict_depths(res.depth_net, images_to_tensor(seq.images)), seq.depths, seq.motion_masks)
+    rounded = {"abs_rel": round(split["abs_rel"], 4),
+               "frames": [{k: round(v, 4) for k, v in f.items()} for f in split["frames"]],
+               "parts": [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in p.items()} for p in split["parts"]]}
+    return {"seed1000_split": rounded, "car_landscape": mover_landscape(res.depth_net, res.pose_net, seq, cfg.loss),
+            "car_landscape_true": mover_landscape(*true_networks(seq), seq, cfg.loss)}
 
 
 def main(argv=None) -> None:
@@ -88,11 +108,12 @@ def main(argv=None) -> None:
                     help="decay of the moving average of the weights (not in the paper; 0: off)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
-    figures = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales, args.pose_lr or None,
+    figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales, args.pose_lr or None,
                            args.pose_cycle, args.ema)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
-                        "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"}}
+                        "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},
+                        "details": details}
     write_figures("corridor", figures)
 
 

@@ -72,3 +72,47 @@ def test_bound_partial_rerun_keeps_other_rows_of_the_same_budget(tmp_path, monke
     bound.main(["--steps", "10", "--kinds", "gt poses", "--train-sequences", "1"])
     assert {k for k in read() if k.endswith("abs_rel")} == {"gt poses 1 layouts abs_rel"}
     assert read()["_meta"]["title"].endswith("10 steps, means over 3 held-out videos")
+
+
+def test_error_split_parts_add_up_to_depth_errors_abs_rel_and_sit_where_the_error_is():
+    from scdepth_mini.metrics import depth_errors
+    from scdepth_mini.metrics.depth import valid_mask
+    gt = np.full((2, 64, 224), 7.0, dtype=np.float32)
+    gt[:, :, 150:] = 30.0  # a static 20-40 m region (a third of the columns)
+    motion = np.zeros(gt.shape, dtype=bool)
+    motion[:, 40:46, 60:70] = True  # inside the Garg crop, too few pixels to move the median
+    pred = gt.copy()
+    pred[motion] *= 2.0  # the mover twice too far: |rel| 1, log ratio ln 2
+    pred[:, :, 150:] *= 1.1  # the far region 10 % too far
+    split = heldout.error_split(torch.from_numpy(pred)[:, None], gt, motion)
+    # rel 1e-3 below: the paper protocol resizes through 1/(1/D + 1e-6) even at equal size, which
+    # shortens 33 m by 3.6e-5 of itself, i.e. moves a 0.1 error by 3.6e-4 of itself
+    n_valid = float(valid_mask(torch.from_numpy(gt)[:, None]).sum()) / 2  # per frame
+    far = float((valid_mask(torch.from_numpy(gt)[:, None])[:, 0] & torch.from_numpy(gt == 30.0)).sum()) / 2
+    parts = {p["region"]: p for p in split["parts"]}
+    assert parts["mover"]["part"] == pytest.approx(60 / n_valid, rel=1e-3)
+    assert parts["mover"]["log_bias"] == pytest.approx(math.log(2.0), rel=1e-3)
+    assert parts["static 20-40 m"]["part"] == pytest.approx(0.1 * far / n_valid, rel=1e-3)
+    assert parts["static 20-40 m"]["abs_rel"] == pytest.approx(0.1, rel=1e-3)
+    assert parts["static 5-10 m"]["part"] == pytest.approx(0.0, abs=1e-7)
+    expected = depth_errors(torch.from_numpy(gt)[:, None], torch.from_numpy(pred)[:, None]).abs_rel
+    assert sum(p["part"] for p in split["parts"]) == pytest.approx(expected, rel=1e-6)
+    assert split["abs_rel"] == pytest.approx(expected, rel=1e-6)
+    assert [f["mover_pixels"] for f in split["frames"]] == pytest.approx([60 / n_valid] * 2, rel=1e-9)
+
+
+@pytest.mark.parametrize("object_speed", [0.0, 1.0])
+def test_mover_landscape_finds_a_parked_car_at_its_depth_and_an_oncoming_one_nearer(object_speed):
+    """True depth and poses: a parked car's photometric error is least at f = 1; an oncoming car's
+    (v m/frame towards a camera driving c m/frame) near c/(c + v), the nearer static depth whose
+    parallax equals the car's image motion (the book's argument; the road curves gently, so only
+    the nearest grid factor is asserted)."""
+    from scdepth_mini.data.scenes import DEFAULT_SPEED, build_layout
+    from scdepth_mini.data import render_sequence
+    from scdepth_mini.objective import LossConfig
+    seq = render_sequence("corridor", 24, 64, 224, seed=1000, num_moving=1, object_speed=object_speed)
+    res = heldout.mover_landscape(*heldout.true_networks(seq), seq, LossConfig())
+    assert res["frames"] and res["true_factor"] == pytest.approx(1.0, abs=1e-3)
+    c, v = DEFAULT_SPEED["corridor"], object_speed * build_layout("corridor", 1000, 1)[1][0].rate
+    best = res["factors"][int(np.argmin(res["error"]))]
+    assert best == min(res["factors"], key=lambda f: abs(f - c / (c + v)))  # 1.0 parked; 0.6 for v = 0.36

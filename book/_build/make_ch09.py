@@ -508,6 +508,77 @@ else:
 """)
 
 md("""
+### Where seed 1000's error sits
+
+The issue's target is measured on one held-out video (seed 1000, 40 frames), so the
+benchmark also records where that AbsRel comes from (`heldout.error_split` in
+`benchmarks/`). AbsRel is a mean over frames of per-frame means, so it can be cut into parts
+that add up to it exactly: the oncoming car's pixels, and the static pixels grouped by their
+true depth. The left plot shows each frame's AbsRel with the car's share of the pixels
+behind it; the middle one the parts. The table below them gives each region's own mean
+error and its bias, the mean of $\\log(\\hat D s / D)$ (positive: predicted too far).
+
+The static error grows with distance: at forward motion of 0.6 m per frame, a point 30 m
+away moves a pixel or two between frames at 224 pixels wide, so a tenth of a pixel of
+matching error is several per cent of depth. The car is the other part, and the right plot
+shows why the network gets it wrong. It multiplies the depth of the car's pixels (in the
+target frame and in both neighbours) by a factor $f$ and measures the photometric error of
+Eq. 2 on those pixels (`heldout.mover_landscape`). With the **true** depth and poses
+(dashed; $f = 1$ is the truth) the minimum does not sit at the truth: a car that drives
+towards the camera at $v$ metres per frame while the camera drives $c$ moves in the image
+like a parked car at $c/(c+v)$ of its distance, and the loss prefers that nearer depth (for
+seed 1000's car, $v \\approx 0.36$ and $c = 0.6$: about 0.62; a test in
+`tests/test_bench_helpers.py` checks both this and that a *parked* car's minimum is at 1).
+With the **trained** networks (solid; $f = 1$ is their prediction, the dotted line where
+the car's true depth would be), the error is flat around the prediction and falls only far
+below it, near that wrong static depth. At the prediction the loss gives almost no gradient
+either way, so the car's depth is what smoothness and the surrounding road and walls make
+of it, and the truth is not a minimum of the loss at all. Nothing in SC-Depth's objective
+addresses this (the paper's masks down-weight pixels that do not fit; this one fits, at the
+wrong depth); semantic masks or a ground-contact prior would be needed, which is beyond
+the paper and this course.
+""")
+
+code("""
+details = results.get("corridor", {}).get("details", {})
+split, land, true_land = (details.get(k) for k in ("seed1000_split", "car_landscape", "car_landscape_true"))
+if split and land and true_land:
+    frames, parts = split["frames"], split["parts"]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
+    ax = axes[0]
+    ax2 = ax.twinx()
+    ax2.bar(range(len(frames)), [f["mover_pixels"] for f in frames], color="tab:orange", alpha=0.3)
+    ax2.set_ylabel("car's share of the pixels", color="tab:orange")
+    ax.plot([f["abs_rel"] for f in frames], "o-", ms=3, label="the frame's AbsRel")
+    ax.axhline(split["abs_rel"], ls=":", c="gray", label=f"the video's AbsRel {split['abs_rel']:.3f}")
+    ax.axhline(0.08, ls="--", c="tab:red", label="the issue's target 0.08")
+    ax.set(xlabel="frame", ylabel="AbsRel", title="seed 1000, frame by frame")
+    ax.set_zorder(ax2.get_zorder() + 1)
+    ax.patch.set_visible(False)
+    ax.legend(fontsize=8)
+    axes[1].barh([p["region"] for p in parts][::-1], [p["part"] for p in parts][::-1])
+    axes[1].set(xlabel="part of the video's AbsRel", title=f"the parts add up to {split['abs_rel']:.3f}")
+    axes[2].plot(land["factors"], land["error"], "o-", label="trained networks (f = 1: their prediction)")
+    axes[2].axvline(land["true_factor"], ls=":", c="tab:blue", label="where the car's true depth would be")
+    axes[2].plot(true_land["factors"], true_land["error"], "s--", c="tab:green",
+                 label="true depth and poses (f = 1: the truth)")
+    axes[2].set(xlabel="factor f on the car's depth", ylabel="photometric error on the car's pixels",
+                title=f"the car in frames {land['frames'][0]}-{land['frames'][-1]}")
+    axes[2].legend(fontsize=8)
+    plt.tight_layout()
+    plt.show()
+    print(f"{'region':<18} {'part':>7} {'pixels':>7} {'own AbsRel':>11} {'log bias':>9}")
+    for p in parts:
+        if p["pixels"]:
+            print(f"{p['region']:<18} {p['part']:7.4f} {p['pixels']:7.3f} {p['abs_rel']:11.3f} {p['log_bias']:+9.3f}")
+    best = lambda r: r["factors"][int(np.argmin(r["error"]))]
+    print(f"least photometric error on the car: f = {best(true_land)} with the true depth and poses, "
+          f"f = {best(land)} with the trained networks (their prediction is f = 1, the truth f = {land['true_factor']})")
+else:
+    print("no 'where the error sits' record in benchmarks/results.json yet (run benchmarks/long_corridor.py)")
+""")
+
+md("""
 > **Paper vs released code — evaluation**
 >
 > * **Two depth-metric scripts:** the release's `eval_depth.py` (published tables;
@@ -530,6 +601,9 @@ md("""
   crop, caps, resize and clamp order are part of the number.
 * Per-image scaling hides scale drift; the per-frame ratios and the Table 5 registration
   fitness expose it.
+* The corridor benchmark's remaining error sits on the oncoming car (the photometric loss
+  prefers it at a nearer, wrong depth, and is flat around what the network predicts) and on
+  far static surfaces with little parallax.
 * Which of Table 2's and Table 5's claims reproduce in miniature is printed in section 5
   from the measured records, with the spread between seeds next to each gap: at this
   budget, one seed's difference is often smaller than the noise.
