@@ -93,11 +93,12 @@ def mover_landscape(depth_net, pose_net, seq, loss_cfg, factors=LANDSCAPE_FACTOR
 
     For every frame t of ``seq`` (a rendered Sequence) whose mover fills ≥ ``min_pixels`` of the
     image, both neighbours t±1 reconstruct t (PoseNet's T_src_tgt, the networks' depths, the mover's
-    pixels of target and source multiplied by f); the value is the mean of Eq. 2's map (before
-    any mask; ``loss_cfg`` gives λ and the structure term) over the target's mover pixels that land
-    inside the source. f = 1 is what the network predicts. ``true_factor`` is the median over those
-    pixels of D / (D̂·s), s = the frame's median ratio: where f would put the mover at its true depth
-    when PoseNet's scale equals s. Returns {"factors", "error", "frames", "true_factor"}.
+    pixels of target and source multiplied by f); the value is Eq. 2's map (before any mask;
+    ``loss_cfg`` gives λ and the structure term) averaged over the target's mover pixels that land
+    inside the source, then over those (frame, neighbour) pairs. f = 1 is what the network
+    predicts. ``true_factor`` is the median over those frames of the median over the mover's
+    pixels of D / (D̂·s), s = the frame's median ratio: where f would put the mover at its true
+    depth when PoseNet's scale equals s. Returns {"factors", "error", "frames", "true_factor"}.
     """
     from scdepth_mini.data import images_to_tensor
     from scdepth_mini.data.tensors import normalize
@@ -106,22 +107,24 @@ def mover_landscape(depth_net, pose_net, seq, loss_cfg, factors=LANDSCAPE_FACTOR
     imgs, K = normalize(images_to_tensor(seq.images)), torch.as_tensor(seq.K, dtype=torch.float32)
     motion = torch.as_tensor(seq.motion_masks)[:, None].float()  # (N,1,H,W)
     frames = [t for t in range(1, len(seq) - 1) if float(motion[t].mean()) >= min_pixels]
-    errors, truth = np.zeros(len(factors)), []
+    sums, pairs, truth = np.zeros(len(factors)), np.zeros(len(factors)), []
     with torch.no_grad():
         for t in frames:
             depth = {i: _full_size(depth_net(imgs[i:i + 1])) for i in (t - 1, t, t + 1)}
             on = motion[t:t + 1] > 0.5
-            g, p = seq.depths[t], depth[t][0, 0].numpy()
-            truth.append(np.median(g[on[0, 0].numpy()] / (p[on[0, 0].numpy()] * np.median(g) / np.median(p))))
-            for k, f in enumerate(factors):
-                scale = {i: 1 + (f - 1) * motion[i:i + 1] for i in depth}
-                for s in (t - 1, t + 1):
-                    w = inverse_warp(imgs[s:s + 1], depth[t] * scale[t], pose_net(imgs[t:t + 1], imgs[s:s + 1]), K,
-                                     depth[s] * scale[s], loss_cfg.padding_mode, loss_cfg.profile)
+            g, p, car = seq.depths[t], depth[t][0, 0].numpy(), on[0, 0].numpy()
+            truth.append(np.median(g[car] / (p[car] * np.median(g) / np.median(p))))
+            for s in (t - 1, t + 1):
+                T_src_tgt = pose_net(imgs[t:t + 1], imgs[s:s + 1])
+                for k, f in enumerate(factors):
+                    w = inverse_warp(imgs[s:s + 1], depth[t] * (1 + (f - 1) * motion[t:t + 1]), T_src_tgt, K,
+                                     depth[s] * (1 + (f - 1) * motion[s:s + 1]), loss_cfg.padding_mode, loss_cfg.profile)
                     err = photometric_map(imgs[t:t + 1], w.img, loss_cfg.ssim_weight,
                                           loss_cfg.structure if loss_cfg.use_ssim else None).mean(1, keepdim=True)
                     sel = on & (w.valid > 0.5)
-                    errors[k] += float(err[sel].mean()) / (2 * len(frames)) if sel.any() else 0.0
+                    if sel.any():  # a pair whose car pixels all land outside the source does not count
+                        sums[k], pairs[k] = sums[k] + float(err[sel].mean()), pairs[k] + 1
+    errors = sums / np.maximum(pairs, 1)
     return {"factors": list(factors), "error": [round(float(e), 4) for e in errors], "frames": frames,
             "true_factor": round(float(np.median(truth)), 3) if truth else None}
 
