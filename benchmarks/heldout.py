@@ -64,6 +64,9 @@ def error_split(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti"
     log(D̂·s/D) (> 0: predicted too far).
     """
     from scdepth_mini.metrics.depth import resize_pred, valid_mask
+    if np.ndim(gt) != 3 or np.shape(motion) != np.shape(gt) or len(pred) != len(gt):
+        raise ValueError(f"error_split: expected gt (N,H,W), motion of gt's shape and pred (N,1,h,w) with the "
+                         f"same N, got gt {np.shape(gt)}, motion {np.shape(motion)}, pred {tuple(np.shape(pred))}")
     gt_t = torch.as_tensor(gt, dtype=torch.float32)[:, None]
     pred = resize_pred(torch.as_tensor(pred, dtype=torch.float32), tuple(gt_t.shape[-2:])).numpy()[:, 0]
     valid = valid_mask(gt_t, dataset).numpy()[:, 0]

@@ -108,8 +108,8 @@ def main(argv=None) -> None:
                     help="decay of the moving average of the weights (not in the paper; 0: off)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
-    figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales, args.pose_lr or None,
-                           args.pose_cycle, args.ema)
+    figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
+                                    args.pose_lr or None, args.pose_cycle, args.ema)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

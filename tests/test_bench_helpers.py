@@ -99,6 +99,8 @@ def test_error_split_parts_add_up_to_depth_errors_abs_rel_and_sit_where_the_erro
     assert sum(p["part"] for p in split["parts"]) == pytest.approx(expected, rel=1e-6)
     assert split["abs_rel"] == pytest.approx(expected, rel=1e-6)
     assert [f["mover_pixels"] for f in split["frames"]] == pytest.approx([60 / n_valid] * 2, rel=1e-9)
+    with pytest.raises(ValueError, match="motion of gt's shape"):
+        heldout.error_split(torch.from_numpy(pred)[:, None], gt, motion[:, :10])
 
 
 @pytest.mark.parametrize("object_speed", [0.0, 1.0])
