@@ -525,9 +525,11 @@ true depth. The left plot shows each frame's AbsRel with the car's share of the 
 behind it; the middle one the parts. The table below them gives each region's own mean
 error and its bias, the mean of $\\log(\\hat D s / D)$ (positive: predicted too far).
 
-The static error grows with distance: at forward motion of 0.6 m per frame, a point 30 m
-away moves a pixel or two between frames at 224 pixels wide, so a tenth of a pixel of
-matching error is several per cent of depth. The car is the other part, and the right plot
+The static error grows with distance. Driving forward by $\\Delta Z$ moves a point that is
+$u$ pixels from the image centre by about $u\\,\\Delta Z / Z$ pixels: a wall 5 m to the side and
+30 m ahead sits $130 \\cdot 5/30 \\approx 22$ pixels from the centre (focal length 130 pixels at
+224 wide) and moves $22 \\cdot 0.6/30 \\approx 0.4$ pixels per frame, so a tenth of a pixel of
+matching error is a quarter of its depth. The car is the other part, and the right plot
 shows why the network gets it wrong. It multiplies the depth of the car's pixels (in the
 target frame and in both neighbours) by a factor $f$ and measures the photometric error of
 Eq. 2 on those pixels (`heldout.mover_landscape`). With the **true** depth and poses
