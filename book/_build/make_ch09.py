@@ -546,6 +546,13 @@ of it, and the truth is not a minimum of the loss at all. Nothing in SC-Depth's 
 addresses this (the paper's masks down-weight pixels that do not fit; this one fits, at the
 wrong depth); semantic masks or a ground-contact prior would be needed, which is beyond
 the paper and this course.
+
+For scale, the same split of the same network trained on the **true** depth (Eigen's loss at
+learning rate 1e-3, the average, 1200 steps, 20 layouts; a probe, 2026-12-17, one thread):
+seed 1000's AbsRel 0.071, of which the car 0.015, static 5 to 10 m 0.024, 10 to 20 m 0.020,
+20 to 40 m 0.007 and beyond 40 m 0.005. Set against the table above, self-supervision loses
+almost nothing on the near static surfaces, about 0.02 on those beyond 10 m, and about 0.03
+on the car: the two obstacles between this recipe and the issue's 0.08.
 """)
 
 code("""
