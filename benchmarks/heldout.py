@@ -32,10 +32,12 @@ def score(depth_net, cfg, eval_videos: int, frames: int = 40) -> dict:
             "abs_rel_seed1000": rows[0][0], "mover_share": statistics.mean(r[2] for r in rows)}
 
 
-def scaled_log_ratio(p: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """log(D̂·s / D) of one frame's valid pixels p, g (n,), s = median(g)/median(p), D̂·s clamped
-    to [1e-3, 80] as the paper protocol does; |exp(r) − 1| is each pixel's |D̂·s − D|/D."""
-    return np.log(np.clip(p * np.median(g) / np.median(p), 1e-3, 80) / g)
+def scaled_log_ratio(p: np.ndarray, g: np.ndarray, max_depth: float = 80.0) -> np.ndarray:
+    """log(D̂·s / D) of one frame's valid pixels p, g (any shape), s = median(g)/median(p), D̂·s
+    clamped to [1e-3, max_depth]: the paper protocol's scale and clamp, as ``depth_errors`` applies
+    them (``metrics.depth._scaled``); |exp(r) − 1| is each pixel's |D̂·s − D|/D."""
+    from scdepth_mini.metrics.depth import _scaled  # one version of the per-image scale (the course's checks use it too)
+    return np.log(_scaled(g, p, "paper", max_depth, True)[0] / g)
 
 
 def mover_share(pred: np.ndarray, gt: np.ndarray, motion: np.ndarray) -> float:
@@ -63,7 +65,7 @@ def error_split(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti"
     pixels = the region's fraction of valid pixels, abs_rel its own mean |rel|, log_bias its mean
     log(D̂·s/D) (> 0: predicted too far).
     """
-    from scdepth_mini.metrics.depth import resize_pred, valid_mask
+    from scdepth_mini.metrics.depth import MAX_DEPTH, resize_pred, valid_mask
     if np.ndim(gt) != 3 or np.shape(motion) != np.shape(gt) or len(pred) != len(gt):
         raise ValueError(f"error_split: expected gt (N,H,W), motion of gt's shape and pred (N,1,h,w) with the "
                          f"same N, got gt {np.shape(gt)}, motion {np.shape(motion)}, pred {tuple(np.shape(pred))}")
@@ -74,7 +76,7 @@ def error_split(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti"
     sums = {name: np.zeros(4) for name, _ in regions}  # part, pixel fraction (both per frame), log r and |rel| sums
     counts, frames = dict.fromkeys(sums, 0), []
     for p, g, m, v in zip(pred, gt, motion, valid):
-        r, g, m = scaled_log_ratio(p[v], g[v]), g[v], m[v].astype(bool)
+        r, g, m = scaled_log_ratio(p[v], g[v], MAX_DEPTH[dataset]), g[v], m[v].astype(bool)
         rel = np.abs(np.expm1(r))
         frames.append({"abs_rel": float(rel.mean()), "mover_pixels": float(m.mean())})
         for name, rng in regions:
@@ -112,11 +114,11 @@ def mover_landscape(depth_net, pose_net, seq, loss_cfg, factors=LANDSCAPE_FACTOR
     frames = [t for t in range(1, len(seq) - 1) if float(motion[t].mean()) >= min_pixels]
     sums, pairs, truth = np.zeros(len(factors)), np.zeros(len(factors)), []
     with torch.no_grad():
+        depth = {i: _full_size(depth_net(imgs[i:i + 1])) for i in sorted({j for t in frames for j in (t - 1, t, t + 1)})}
         for t in frames:
-            depth = {i: _full_size(depth_net(imgs[i:i + 1])) for i in (t - 1, t, t + 1)}
             on = motion[t:t + 1] > 0.5
-            g, p, car = seq.depths[t], depth[t][0, 0].numpy(), on[0, 0].numpy()
-            truth.append(np.median(g[car] / (p[car] * np.median(g) / np.median(p))))
+            r = scaled_log_ratio(depth[t][0, 0].numpy(), seq.depths[t])  # log(D̂·s/D), the whole frame
+            truth.append(np.median(np.exp(-r[on[0, 0].numpy()])))
             for s in (t - 1, t + 1):
                 T_src_tgt = pose_net(imgs[t:t + 1], imgs[s:s + 1])
                 for k, f in enumerate(factors):

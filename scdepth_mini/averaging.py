@@ -5,8 +5,8 @@ any one step noisy: on the corridor recipe, the held-out AbsRel of the raw Depth
 to 0.03 between evaluations 200 steps apart (0.165, 0.150, 0.120, 0.125, 0.128 at steps 800 …
 1600), that of the average with d = 0.99 by at most 0.007 (0.125, 0.123, 0.116, 0.117, 0.120).
 The average ``θ̄ ← d·θ̄ + (1 − d)·θ`` after every step (Polyak averaging with an exponential
-window of about 1/(1 − d) steps) is a smoother, usually better, model at no cost in steps. BatchNorm's running statistics are averaged the same way;
-its step counters are copied.
+window of about 1/(1 − d) steps) is a smoother, usually better, model at no cost in steps.
+BatchNorm's running statistics are averaged the same way; its step counters are copied.
 
 The decay warms up as ``min(d, (1 + n) / (10 + n))`` after n updates, so that a short run's
 average is not held back by the initial weights (the common convention, e.g. TensorFlow's
