@@ -32,7 +32,9 @@ class LossConfig:
     ssim_weight: float = 0.85     # 1 − λ of Eq. 2
     use_self_mask: bool = True    # weight the photometric map by M_s = 1 − D_diff (Eq. 9)
     use_auto_mask: bool = True    # drop pixels where not moving explains better (Eq. 8)
-    num_scales: int = 1           # depth scales used (coarser ones upsampled, nearest)
+    num_scales: int = 1           # depth scales used (coarser ones upsampled, nearest, unless pyramid)
+    pyramid: bool = False         # NOT the release: coarser scales compared at their own size
+                                  # (images area-downsampled, K scaled; SfMLearner's multi-scale)
     padding_mode: str = "zeros"   # grid_sample padding: "zeros" or "border"
     profile: str = "clean"        # "clean" or "official" (DESIGN.md's profile table)
     min_valid: "float | None" = None  # masked-mean guard; None = 0 (clean) / 10000 (official)
@@ -182,16 +184,32 @@ def _with_content(w: WarpResult, content_tgt, content_src, cfg: LossConfig) -> t
     return valid
 
 
-def _scales(name: str, depth: Depths, size: tuple[int, int], n: int) -> list[torch.Tensor]:
-    """The first ``n`` scales of a depth list, each upsampled (nearest) to ``size``."""
+def _scales(name: str, depth: Depths, size: tuple[int, int], n: int, upsample: bool = True) -> list[torch.Tensor]:
+    """The first ``n`` scales of a depth list, each upsampled (nearest) to ``size`` (as they are
+    with ``upsample=False``)."""
     levels = [depth] if isinstance(depth, torch.Tensor) else list(depth)
     if not levels:
         raise ValueError(f"{name}: expected a depth tensor or a non-empty list of them, got an empty list")
     out = []
     for s, d in enumerate(levels[:n]):
         validate.tensor(f"{name}[{s}]", d, (None, 1, None, None))
-        out.append(d if tuple(d.shape[-2:]) == size else F.interpolate(d, size, mode="nearest"))
+        out.append(d if tuple(d.shape[-2:]) == size or not upsample else F.interpolate(d, size, mode="nearest"))
     return out
+
+
+def at_size(size: tuple[int, int], img_tgt, img_src, K, content, profile: str) -> tuple:
+    """(img_tgt, img_src, K, content) for a depth map of ``size`` (h, w): unchanged at the images'
+    own size, else the images (B,3,H,W) and content (B,1,H,W, or None) area-downsampled and K
+    ((B,)3,3) scaled to match (``geometry.scale_intrinsics`` in ``profile``): what a coarse scale
+    of ``LossConfig(pyramid=True)`` compares."""
+    full = tuple(img_tgt.shape[-2:])
+    if size == full:
+        return img_tgt, img_src, K, content
+    if size[0] > full[0] or size[1] > full[1]:
+        raise ValueError(f"depth scale of size {size}: expected at most the images' size {full}")
+    K = geometry.scale_intrinsics(K, size[1] / full[1], size[0] / full[0], profile)
+    content = None if content is None else F.interpolate(content, size, mode="area")
+    return F.interpolate(img_tgt, size, mode="area"), F.interpolate(img_src, size, mode="area"), K, content
 
 
 def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_tgt: Depths,
@@ -203,7 +221,9 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     Args:
         img_tgt: (B,3,H,W) target image; imgs_src: list of (B,3,H,W) source images.
         depth_tgt: (B,1,H,W), or a list over scales (index 0 full size, coarser ones are
-            upsampled). depths_src: one such entry per source frame.
+            upsampled; with ``cfg.pyramid`` each is compared at its own size, the images
+            area-downsampled and K scaled, :func:`at_size`). depths_src: one such entry per
+            source frame, its scales of the target's sizes.
         T_src_tgt: per source, (B,4,4)/(B,3,4)/(B,6) target → source;
         T_tgt_src: per source, source → target (the release's second PoseNet pass).
         K: (B,3,3) or (3,3). cfg: :class:`LossConfig`.
@@ -222,19 +242,23 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
         raise ValueError(f"content_src: expected one entry per source image ({n_src}), got {len(content_src)}")
     content = [None] * n_src if content_src is None else list(content_src)
     size = tuple(img_tgt.shape[-2:])
-    n = cfg.num_scales
-    d_tgt = _scales("depth_tgt", depth_tgt, size, n)
+    n, up = cfg.num_scales, not cfg.pyramid
+    d_tgt = _scales("depth_tgt", depth_tgt, size, n, up)
     photo = geometry_term = torch.zeros((), device=img_tgt.device, dtype=img_tgt.dtype)
     pairs = []
     for i, img_src in enumerate(imgs_src):
-        d_src = _scales(f"depths_src[{i}]", depths_src[i], size, n)
+        d_src = _scales(f"depths_src[{i}]", depths_src[i], size, n, up)
         for dt, ds in zip(d_tgt, d_src):
-            fwd = pair_terms(img_tgt, img_src, dt, ds, T_src_tgt[i], K, cfg, content_src=content[i])
-            bwd = pair_terms(img_src, img_tgt, ds, dt, T_tgt_src[i], K, cfg, content_tgt=content[i])
+            if dt.shape != ds.shape:
+                raise ValueError(f"depths_src[{i}]: expected the target's scale shapes, got {tuple(ds.shape)} "
+                                 f"against {tuple(dt.shape)}")
+            it, is_, Ks, cs = at_size(tuple(dt.shape[-2:]), img_tgt, img_src, K, content[i], cfg.profile)
+            fwd = pair_terms(it, is_, dt, ds, T_src_tgt[i], Ks, cfg, content_src=cs)
+            bwd = pair_terms(is_, it, ds, dt, T_tgt_src[i], Ks, cfg, content_tgt=cs)
             photo = photo + (fwd.photo + bwd.photo)
             geometry_term = geometry_term + (fwd.geometry + bwd.geometry)
             pairs += [fwd, bwd]
-    smooth = losses.smoothness_loss(d_tgt[0], img_tgt)
+    smooth = losses.smoothness_loss(_scales("depth_tgt", depth_tgt, size, 1)[0], img_tgt)
     for i, img_src in enumerate(imgs_src):
         smooth = smooth + losses.smoothness_loss(_scales(f"depths_src[{i}]", depths_src[i], size, 1)[0], img_src)
     cycle = sum(pose_cycle(a, b) for a, b in zip(T_src_tgt, T_tgt_src))

@@ -109,6 +109,49 @@ def test_multi_scale_upsamples_and_sums():
     assert torch.allclose(one.photo, s0.photo)  # num_scales=1 ignores the coarse scale
 
 
+
+def test_pyramid_compares_coarse_scales_at_their_own_size():
+    imgs, depths, poses, K = snippet(h=16, w=24)
+    coarse = [F.avg_pool2d(d, 2) for d in depths]
+    pyr = library(imgs, [[d, c] for d, c in zip(depths, coarse)], poses, K, LossConfig(min_valid=0, num_scales=2,
+                                                                                         pyramid=True))
+    half = [F.avg_pool2d(i, 2) for i in imgs]  # "area" halving = the mean of each 2x2 block
+    K_half = K.clone()  # pixel centres at integers: f/2, c' = (c + 0.5)/2 − 0.5
+    K_half[:, :2, :2] /= 2
+    K_half[:, :2, 2] = (K[:, :2, 2] + 0.5) / 2 - 0.5
+    single = LossConfig(min_valid=0)
+    s0, s1 = library(imgs, depths, poses, K, single), library(half, coarse, poses, K_half, single)
+    assert torch.allclose(pyr.photo, s0.photo + s1.photo) and torch.allclose(pyr.geometry, s0.geometry + s1.geometry)
+    assert torch.allclose(pyr.smooth, s0.smooth)
+    assert [tuple(p.photo_map.shape[-2:]) for p in pyr.pairs[:4]] == [(16, 24)] * 2 + [(8, 12)] * 2
+    one = library(imgs, [[d, c] for d, c in zip(depths, coarse)], poses, K, LossConfig(min_valid=0, pyramid=True))
+    assert torch.allclose(one.photo, s0.photo)  # one scale: the pyramid changes nothing
+
+
+def test_pyramid_coarse_scale_reconstructs_a_known_shift():
+    """Constant depth 1 and a sideways move of 2/fx: the source is the target shifted by 2 pixels,
+    by 1 at half size, where the coarse pair must reconstruct its target exactly."""
+    g = torch.Generator().manual_seed(3)
+    wide = F.avg_pool2d(torch.rand(1, 3, 16, 30, generator=g), 3, 1, 1)
+    tgt, src = wide[..., 2:26], wide[..., 0:24]  # src(x) = tgt(x − 2)
+    K = torch.tensor([[[20.0, 0, 11.5], [0, 20.0, 7.5], [0, 0, 1]]])
+    T = torch.eye(4)[None].clone()
+    T[0, 0, 3] = 2 / 20.0
+    T_inv = torch.eye(4)[None].clone()
+    T_inv[0, 0, 3] = -2 / 20.0
+    ones = [torch.ones(1, 1, 16, 24), torch.ones(1, 1, 8, 12)]
+    cfg = LossConfig(min_valid=0, num_scales=2, pyramid=True, use_ssim=False, use_auto_mask=False,
+                     use_self_mask=False)
+    terms = snippet_loss(tgt, [src], ones, [ones], [T], [T_inv], K, cfg)
+    fwd_full, bwd_full, fwd_half, bwd_half = terms.pairs
+    assert fwd_half.mask.sum() == 8 * 11 and bwd_half.mask.sum() == 8 * 11  # one column leaves the view
+    for pair in terms.pairs:
+        assert float(pair.photo) < 1e-6
+    assert fwd_full.mask.sum() == 16 * 22
+    with pytest.raises(ValueError, match="at most the images' size"):
+        snippet_loss(tgt, [src], [torch.ones(1, 1, 32, 48)], [[torch.ones(1, 1, 32, 48)]], [T], [T_inv], K,
+                     LossConfig(pyramid=True))
+
 def test_gradcheck_snippet_loss():
     imgs, depths, poses, K = snippet(b=1, h=6, w=7, dtype=torch.float64, seed=1)
     cfg = LossConfig(use_auto_mask=False, padding_mode="border")

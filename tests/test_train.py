@@ -74,11 +74,12 @@ def test_cli_train_then_eval(tmp_path, capsys):
     from scdepth_mini import cli
     args = ["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "2",
             "--no-geometry", "--ncc", "--seed", "1", "--pose-source", "gt", "--pose-lr", "0.002",
-            "--pose-cycle", "0.5"]
+            "--pose-cycle", "0.5", "--num-scales", "2", "--pyramid"]
     assert cli.main(args) == 0
     _, _, cfg = load_checkpoint(tmp_path / "last.pt")
     assert cfg.loss.w_geometry == 0 and cfg.loss.structure == "ncc" and cfg.steps == 2 and cfg.seed == 1
     assert cfg.pose_source == "gt" and cfg.pose_lr == 0.002 and cfg.loss.w_pose_cycle == 0.5
+    assert cfg.loss.num_scales == 2 and cfg.loss.pyramid
     assert "abs_rel" in capsys.readouterr().out
     out_json = tmp_path / "eval.json"
     assert cli.main(["eval", "--checkpoint", str(tmp_path / "last.pt"), "--frames", "4", "--json", str(out_json)]) == 0

@@ -63,6 +63,8 @@ def _add_train(sub) -> None:
     p.add_argument("--no-auto-mask", action="store_true", help="ablation: no M_a")
     p.add_argument("--ncc", action="store_true", help="ablation: NCC instead of SSIM")
     p.add_argument("--num-scales", type=int, help="ablation: multi-scale loss (1-4)")
+    p.add_argument("--pyramid", action="store_true",
+                   help="coarser loss scales compared at their own size, images downsampled (not the release)")
     p.add_argument("--pose-cycle", type=float, metavar="W",
                    help="weight of the pose-cycle term (not in the paper; default 0 = off)")
     p.add_argument("--rectify", choices=("orb", "gt"), help="weak rectification of the sources (Table 4 WR)")
@@ -102,6 +104,7 @@ def _train_config(args: argparse.Namespace):
     loss.update({"use_self_mask": False} if args.no_self_mask else {})
     loss.update({"use_auto_mask": False} if args.no_auto_mask else {})
     loss.update({"structure": "ncc"} if args.ncc else {})
+    loss.update({"pyramid": True} if args.pyramid else {})
     return dataclasses.replace(cfg, loss=cfg.loss.with_(**loss)) if loss else cfg
 
 
