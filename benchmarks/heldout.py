@@ -90,48 +90,97 @@ def error_split(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti"
     return {"abs_rel": float(np.mean([f["abs_rel"] for f in frames])), "frames": frames, "parts": parts}
 
 
+MOVER_DEPTHS = (0.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 80.0)  # metres: mover_bias_by_depth's ranges
+
+
+def mover_bias_by_depth(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti",
+                        edges=MOVER_DEPTHS) -> list:
+    """The mover's mean log(D̂·s/D) (> 0: too far) by its true depth, under the paper protocol
+    (per-frame median scale s over all valid pixels, crop and clamp as ``depth_errors``).
+    pred (N,1,h,w) tensor or array (resized as ``depth_errors`` does); gt (N,H,W) metres; motion
+    (N,H,W) bool. Returns [{"range": (lo, hi), "pixels": count, "log_bias"}] for non-empty ranges."""
+    from scdepth_mini.metrics.depth import MAX_DEPTH, resize_pred, valid_mask
+    if np.ndim(gt) != 3 or np.shape(motion) != np.shape(gt) or len(pred) != len(gt):
+        raise ValueError(f"mover_bias_by_depth: expected gt (N,H,W), motion of gt's shape and pred (N,1,h,w) "
+                         f"with the same N, got gt {np.shape(gt)}, motion {np.shape(motion)}, pred {tuple(np.shape(pred))}")
+    gt_t = torch.as_tensor(gt, dtype=torch.float32)[:, None]
+    pred = resize_pred(torch.as_tensor(pred, dtype=torch.float32), tuple(gt_t.shape[-2:])).numpy()[:, 0]
+    valid = valid_mask(gt_t, dataset).numpy()[:, 0]
+    r, d = [], []
+    for p, g, m, v in zip(pred, gt, motion, valid):
+        ratio, on = scaled_log_ratio(p[v], g[v], MAX_DEPTH[dataset]), m[v].astype(bool)
+        r.append(ratio[on]), d.append(g[v][on])
+    r, d = np.concatenate(r), np.concatenate(d)
+    out = []
+    for lo, hi in zip(edges, edges[1:]):
+        sel = (d >= lo) & (d < hi)
+        if sel.any():
+            out.append({"range": (float(lo), float(hi)), "pixels": int(sel.sum()), "log_bias": float(r[sel].mean())})
+    return out
+
+
 LANDSCAPE_FACTORS = (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.2, 1.5)
 
 
-def mover_landscape(depth_net, pose_net, seq, loss_cfg, factors=LANDSCAPE_FACTORS, min_pixels: float = 0.05) -> dict:
+def mover_landscape(depth_net, pose_net, seq, loss_cfg, factors=LANDSCAPE_FACTORS, min_pixels: float = 0.05,
+                    image_scale: int = 1, depth_range: "tuple[float, float] | None" = None) -> dict:
     """The photometric error on the mover's pixels as its predicted depth is scaled by f.
 
-    For every frame t of ``seq`` (a rendered Sequence) whose mover fills ≥ ``min_pixels`` of the
-    image, both neighbours t±1 reconstruct t (PoseNet's T_src_tgt, the networks' depths, the mover's
-    pixels of target and source multiplied by f); the value is Eq. 2's map (before any mask;
-    ``loss_cfg`` gives λ and the structure term) averaged over the target's mover pixels that land
-    inside the source, then over those (frame, neighbour) pairs. f = 1 is what the network
-    predicts. ``true_factor`` is the median over those frames of the median over the mover's
-    pixels of D / (D̂·s), s = the frame's median ratio: where f would put the mover at its true
-    depth when PoseNet's scale equals s. Returns {"factors", "error", "frames", "true_factor"}.
+    For every frame t of ``seq`` (a rendered Sequence) whose selected mover pixels fill ≥
+    ``min_pixels`` of the image, both neighbours t±1 reconstruct t (PoseNet's T_src_tgt, the
+    networks' depths, the mover's pixels of target and source multiplied by f); the value is Eq. 2's
+    map (before any mask; ``loss_cfg`` gives λ and the structure term) averaged over the target's
+    selected pixels that land inside the source, then over those (frame, neighbour) pairs. f = 1 is
+    what the network predicts. Selected: the mover's pixels whose true depth lies in
+    ``depth_range`` (metres, [lo, hi); None: all). ``image_scale`` k > 1 compares at 1/k of the size
+    (images area-downsampled, K scaled, depths and masks nearest), as a coarse scale of
+    ``LossConfig(pyramid=True)`` does. ``true_factor`` is the median over those frames of the median
+    over the mover's pixels of D / (D̂·s), s = the frame's median ratio: where f would put the mover
+    at its true depth when PoseNet's scale equals s. Returns {"factors", "error", "frames", "true_factor"}.
     """
     from scdepth_mini.data import images_to_tensor
     from scdepth_mini.data.tensors import normalize
-    from scdepth_mini.losses import photometric_map
-    from scdepth_mini.warp import inverse_warp
     imgs, K = normalize(images_to_tensor(seq.images)), torch.as_tensor(seq.K, dtype=torch.float32)
     motion = torch.as_tensor(seq.motion_masks)[:, None].float()  # (N,1,H,W)
-    frames = [t for t in range(1, len(seq) - 1) if float(motion[t].mean()) >= min_pixels]
+    lo, hi = depth_range or (0.0, np.inf)
+    gt = torch.as_tensor(seq.depths)[:, None]
+    chosen = motion * ((gt >= lo) & (gt < hi)).float()
+    frames = [t for t in range(1, len(seq) - 1) if float(chosen[t].mean()) >= min_pixels]
     sums, pairs, truth = np.zeros(len(factors)), np.zeros(len(factors)), []
     with torch.no_grad():
         depth = {i: _full_size(depth_net(imgs[i:i + 1])) for i in sorted({j for t in frames for j in (t - 1, t, t + 1)})}
         for t in frames:
-            on = motion[t:t + 1] > 0.5
             r = scaled_log_ratio(depth[t][0, 0].numpy(), seq.depths[t])  # log(D̂·s/D), the whole frame
-            truth.append(np.median(np.exp(-r[on[0, 0].numpy()])))
+            truth.append(np.median(np.exp(-r[motion[t, 0].numpy() > 0.5])))
             for s in (t - 1, t + 1):
-                T_src_tgt = pose_net(imgs[t:t + 1], imgs[s:s + 1])
-                for k, f in enumerate(factors):
-                    w = inverse_warp(imgs[s:s + 1], depth[t] * (1 + (f - 1) * motion[t:t + 1]), T_src_tgt, K,
-                                     depth[s] * (1 + (f - 1) * motion[s:s + 1]), loss_cfg.padding_mode, loss_cfg.profile)
-                    err = photometric_map(imgs[t:t + 1], w.img, loss_cfg.ssim_weight,
-                                          loss_cfg.structure if loss_cfg.use_ssim else None).mean(1, keepdim=True)
-                    sel = on & (w.valid > 0.5)
-                    if sel.any():  # a pair whose car pixels all land outside the source does not count
-                        sums[k], pairs[k] = sums[k] + float(err[sel].mean()), pairs[k] + 1
+                err = _scaled_pair_errors(imgs, depth, motion, chosen[t:t + 1], t, s, pose_net(imgs[t:t + 1], imgs[s:s + 1]),
+                                          K, loss_cfg, factors, image_scale)
+                seen = ~np.isnan(err)  # a pair whose selected pixels all land outside the source does not count
+                sums[seen], pairs[seen] = sums[seen] + err[seen], pairs[seen] + 1
     errors = sums / np.maximum(pairs, 1)
     return {"factors": list(factors), "error": [round(float(e), 4) for e in errors], "frames": frames,
             "true_factor": round(float(np.median(truth)), 3) if truth else None}
+
+
+def _scaled_pair_errors(imgs, depth, motion, chosen, t, s, T_src_tgt, K, loss_cfg, factors, image_scale):
+    """Eq. 2's mean over target t's ``chosen`` pixels (1,1,H,W) landing in source s, for each factor
+    (the mover's depth × f in both frames), at 1/``image_scale`` of the size; NaN where none lands."""
+    from scdepth_mini.losses import photometric_map
+    from scdepth_mini.objective import at_size
+    from scdepth_mini.warp import inverse_warp
+    h, w = imgs.shape[-2] // image_scale, imgs.shape[-1] // image_scale
+    img_t, img_s, K_s, _ = at_size((h, w), imgs[t:t + 1], imgs[s:s + 1], K, None, loss_cfg.profile)
+    small = [torch.nn.functional.interpolate(x, (h, w), mode="nearest")
+             for x in (depth[t], depth[s], motion[t:t + 1], motion[s:s + 1], chosen)]
+    out = []
+    for f in factors:
+        warped = inverse_warp(img_s, small[0] * (1 + (f - 1) * small[2]), T_src_tgt, K_s,
+                              small[1] * (1 + (f - 1) * small[3]), loss_cfg.padding_mode, loss_cfg.profile)
+        err = photometric_map(img_t, warped.img, loss_cfg.ssim_weight,
+                              loss_cfg.structure if loss_cfg.use_ssim else None).mean(1, keepdim=True)
+        sel = (small[4] > 0.5) & (warped.valid > 0.5)
+        out.append(float(err[sel].mean()) if sel.any() else np.nan)
+    return np.array(out)
 
 
 def _full_size(depth):

@@ -26,12 +26,15 @@ in probes (one thread, 2026-12-17, training seeds 0 / 1) the average lowered see
 at 1200 steps from 0.120 / 0.150 to 0.116 / 0.134 and the three-video mean from 0.099 / 0.119
 to 0.097 / 0.108. Averaged, seed 1000 gained from 1000 to 1200 steps (0.123 / 0.139 →
 0.116 / 0.134), then little (1400: 0.117 / 0.127; 1600: 0.120 / 0.129), hence the default 1200.
-It also records where seed 1000's AbsRel sits (``_meta.details``: the car's part and the
-static depth ranges', per frame; the photometric error on the car's pixels as its depth is scaled,
-for the trained networks and for the true depth and poses).
+It also records where seed 1000's AbsRel sits (``details``: the car's part and the
+static depth ranges', per frame; the car's bias by its distance; the photometric error on the
+car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
+and, with the car parked, that error on its pixels within 4 m at 1/1 … 1/8 of the image size: how
+wide the loss's basin around the true depth is, ``where_the_error_sits``).
 Writes outputs/bench/corridor.json.
 Usage: python benchmarks/long_corridor.py [--steps 1200] [--train-sequences 20] [--lr 5e-4]
                                           [--pose-lr 2e-3] [--num-scales 2] [--pose-cycle 0.5] [--ema 0.99]
+                                          [--pyramid]
 """
 from __future__ import annotations
 
@@ -42,7 +45,7 @@ from pathlib import Path
 
 import torch
 from figures import write_figures  # benchmarks/figures.py (the script's own folder)
-from heldout import error_split, mover_landscape, score, true_networks  # benchmarks/heldout.py
+from heldout import error_split, mover_bias_by_depth, mover_landscape, score, true_networks  # benchmarks/heldout.py
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,7 +54,7 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 
 
 def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
-                 pose_cycle: float = 0.0, ema: float = 0.0) -> "tuple[dict, dict]":
+                 pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False) -> "tuple[dict, dict]":
     """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
     AbsRel sits (``where_the_error_sits``)."""
     from dataclasses import replace
@@ -60,7 +63,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
     from scdepth_mini.train import TrainConfig, train
     cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "train_sequences": train_sequences, "lr": lr,
                                              "pose_lr": pose_lr, "ema": ema})
-    cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle))
+    cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle, pyramid=pyramid))
     t0 = time.perf_counter()
     res = train(cfg, progress=True)
     ev = evaluate_networks(res.depth_net, res.pose_net, cfg, frames=40, seed=1000)
@@ -74,25 +77,38 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
             f"corridor_abs_rel_3_videos_{LONG_FRAMES}_frames": round(long["abs_rel"], 4),
             f"corridor_a1_3_videos_{LONG_FRAMES}_frames": round(long["a1"], 4),
             "corridor_setting": f"{cfg.height}x{cfg.width}, tiny, {steps} steps, lr {cfg.lr}, "
-                                f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s), pose cycle {pose_cycle}, "
+                                f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s){' (pyramid)' if pyramid else ''}, "
+                                f"pose cycle {pose_cycle}, "
                                 f"weight average {ema or 'off'}, "
                                 f"batch {cfg.batch_size}, "
                                 f"{cfg.train_frames} frames from {train_sequences} layout(s)"}, where_the_error_sits(res, cfg)
 
 
+BASIN_FACTORS = (0.5, 0.7, 0.85, 1.0, 1.2, 1.5, 2.0, 2.5, 3.0)
+BASIN_SCALES = (1, 2, 4, 8)  # image sizes 1/k of the training size
+
+
 def where_the_error_sits(res, cfg) -> dict:
-    """Seed 1000's AbsRel cut into the oncoming car and static depth ranges, per frame, and the
-    photometric error on the car's pixels as its depth is scaled, for the trained networks and for
-    the true depth and poses (heldout.error_split, mover_landscape; book chapter 9 plots them)."""
+    """Seed 1000's AbsRel cut into the oncoming car and static depth ranges, per frame; the car's
+    bias by its true depth; the photometric error on the car's pixels as its depth is scaled, for
+    the trained networks and for the true depth and poses; and, for the same layout with the car
+    parked, that error on its pixels within 4 m at 1/k of the size (heldout.error_split,
+    mover_bias_by_depth, mover_landscape; book chapter 9 plots them)."""
     from scdepth_mini.data import images_to_tensor, render_sequence
     from scdepth_mini.inference import predict_depths
     seq = render_sequence(cfg.scene, 40, cfg.height, cfg.width, seed=1000, num_moving=cfg.num_moving)
-    split = error_split(predict_depths(res.depth_net, images_to_tensor(seq.images)), seq.depths, seq.motion_masks)
+    pred = predict_depths(res.depth_net, images_to_tensor(seq.images))
+    split = error_split(pred, seq.depths, seq.motion_masks)
     rounded = {"abs_rel": round(split["abs_rel"], 4),
                "frames": [{k: round(v, 4) for k, v in f.items()} for f in split["frames"]],
                "parts": [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in p.items()} for p in split["parts"]]}
-    return {"seed1000_split": rounded, "car_landscape": mover_landscape(res.depth_net, res.pose_net, seq, cfg.loss),
-            "car_landscape_true": mover_landscape(*true_networks(seq), seq, cfg.loss)}
+    bias = [{**b, "log_bias": round(b["log_bias"], 4)} for b in mover_bias_by_depth(pred, seq.depths, seq.motion_masks)]
+    parked = render_sequence(cfg.scene, 40, cfg.height, cfg.width, seed=1000, num_moving=cfg.num_moving, object_speed=0.0)
+    basin = {str(k): mover_landscape(*true_networks(parked), parked, cfg.loss, BASIN_FACTORS, 0.02, k, (0.0, 4.0))
+             for k in BASIN_SCALES}
+    return {"seed1000_split": rounded, "car_bias_by_depth": bias,
+            "car_landscape": mover_landscape(res.depth_net, res.pose_net, seq, cfg.loss),
+            "car_landscape_true": mover_landscape(*true_networks(seq), seq, cfg.loss), "parked_car_basin": basin}
 
 
 def main(argv=None) -> None:
@@ -106,10 +122,12 @@ def main(argv=None) -> None:
                     help="weight of the pose-cycle term (not in the paper; 0: off)")
     ap.add_argument("--ema", type=float, default=0.99,
                     help="decay of the moving average of the weights (not in the paper; 0: off)")
+    ap.add_argument("--pyramid", action="store_true",
+                    help="coarser loss scales at their own size, images downsampled (LossConfig.pyramid; not the release)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
-                                    args.pose_lr or None, args.pose_cycle, args.ema)
+                                    args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

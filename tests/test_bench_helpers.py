@@ -118,3 +118,42 @@ def test_mover_landscape_finds_a_parked_car_at_its_depth_and_an_oncoming_one_nea
     c, v = DEFAULT_SPEED["corridor"], object_speed * build_layout("corridor", 1000, 1)[1][0].rate
     best = res["factors"][int(np.argmin(res["error"]))]
     assert best == min(res["factors"], key=lambda f: abs(f - c / (c + v)))  # 1.0 parked; 0.6 for v = 0.36
+
+
+def test_a_near_parked_cars_basin_is_narrow_at_full_size_and_wider_coarse():
+    """True depth and poses, the parked car's pixels 0-4 m away: the error is least at f = 1 at
+    every size; at full size 1.5x too far is as bad as any wrong depth (the photometric basin is
+    ~±15 % wide, a displacement of a few pixels), at a quarter of the size the displacement shrinks
+    4x and the error at 1.5 lies between f = 1's and the plateau: a gradient towards the truth."""
+    from scdepth_mini.data import render_sequence
+    from scdepth_mini.objective import LossConfig
+    seq = render_sequence("corridor", 40, 64, 224, seed=1000, num_moving=1, object_speed=0.0)  # it is passed at ~30
+    factors = (0.5, 1.0, 1.5, 3.0)
+    full, quarter = (heldout.mover_landscape(*heldout.true_networks(seq), seq, LossConfig(), factors, 0.02,
+                                             image_scale=k, depth_range=(0.0, 4.0)) for k in (1, 4))
+    assert full["frames"] and full["frames"] == quarter["frames"]
+    for res in (full, quarter):
+        assert int(np.argmin(res["error"])) == 1
+    plateau = lambda r: min(r["error"][0], r["error"][3])  # noqa: E731
+    assert full["error"][2] > 0.8 * plateau(full)
+    assert quarter["error"][1] < quarter["error"][2] < 0.8 * plateau(quarter)
+    none = heldout.mover_landscape(*heldout.true_networks(seq), seq, LossConfig(), factors, 0.02, depth_range=(0.0, 0.1))
+    assert none["frames"] == [] and none["true_factor"] is None
+
+
+def test_mover_bias_by_depth_reads_a_planted_factor_per_range():
+    """The mover's pixels at 2-3 m predicted 2x too far and those at 12 m 0.5x, the static pixels
+    exact (they set the median scale to 1): log 2 and log 0.5 in their ranges, nothing elsewhere."""
+    gt = np.full((2, 32, 64), 30.0, np.float32)
+    motion = np.zeros(gt.shape, bool)
+    motion[:, 20:26, 10:20], motion[:, 20:26, 40:50] = True, True
+    gt[:, 20:26, 10:20], gt[:, 20:26, 40:50] = 2.5, 12.0
+    pred = gt.copy()
+    pred[:, 20:26, 10:20] *= 2.0
+    pred[:, 20:26, 40:50] *= 0.5
+    rows = heldout.mover_bias_by_depth(torch.from_numpy(pred)[:, None], gt, motion)
+    assert [r["range"] for r in rows] == [(0.0, 3.0), (10.0, 15.0)]
+    assert [r["pixels"] for r in rows] == [120, 120]  # inside the crop, both frames
+    assert [r["log_bias"] for r in rows] == pytest.approx([math.log(2.0), math.log(0.5)], abs=1e-4)  # float32 arithmetic
+    with pytest.raises(ValueError, match="motion of gt's shape"):
+        heldout.mover_bias_by_depth(torch.from_numpy(pred)[:, None], gt, motion[:, :10])

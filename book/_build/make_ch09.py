@@ -547,6 +547,37 @@ addresses this (the paper's masks down-weight pixels that do not fit; this one f
 wrong depth); semantic masks or a ground-contact prior would be needed, which is beyond
 the paper and this course.
 
+Why *too far*, though, when the loss's minimum is nearer? The left one of the two plots after
+the table splits the car's bias by its true distance: beyond 8 m it is small, and it grows steadily as the car
+comes close, to about +0.85 (2.3× too far) within 3 m; the network never puts the car nearer
+than about 5 m, the nearest static surface it sees. It is not the car's motion. Two probes
+(the recipe, 1200 steps, one thread, training seed 0, 2026-12-18) trained on the same layouts
+with the left-lane car **parked** in every training video, or with **no** car at all; scored
+on seed 1000 with its car parked, they still put it +0.94 and +0.90 too far within 3 m, +0.39
+at 4 to 5 m. The reason is the width of the loss's basin, the right plot: with the true depth
+and poses, the photometric error on a *parked* car's pixels within 4 m of the camera as its
+depth is scaled by $f$. At the training size, $f = 0.85$ or $1.2$ is already as bad as any
+wrong depth: a point 3 m ahead and 2 m to the side sits about 90 pixels from the image centre
+and moves $90 \cdot 0.6/3 \approx 18$ pixels between frames, so a 15 % depth error misplaces
+its match by about 3 pixels, beyond the reach of a 3×3 SSIM window and of bilinear sampling's
+gradient. A network that starts with an almost constant depth starts such pixels far off,
+and no gradient leads them back. On images downsampled by 4 that error is under a pixel, and
+the curves at 1/4 and 1/8 of the size fall steadily towards the truth from three times too
+far.
+
+That is what SfMLearner's multi-scale loss did: compare each coarser depth scale with images
+downsampled to its size (`LossConfig(pyramid=True)`, `--pyramid`; the SC-Depth release
+instead upsamples the coarse depth and compares at full size). In probes (the recipe, one
+thread, training seeds 0 and 1, 2026-12-18; seed 1000, then the three-video mean; the recipe
+itself in the probes above: 0.116 and 0.134, 0.097 and 0.108) three pyramid scales gave seed
+1000 0.107 and 0.108, the three-video mean 0.101 and 0.105. The car's part of seed 1000's AbsRel halved (0.043 in the
+benchmark's table above, 0.020 and 0.022), but the static surfaces 5 to 20 m away lost as
+much (0.055 → 0.065), and δ1 fell (0.873 and 0.868 against the benchmark's 0.880): with the
+wider basin the network finds the loss's own minimum for the oncoming car, 0.6× its depth
+(bias −0.3 to −0.5 at 4 to 15 m), and a parked car in the left lane of a test video then
+comes out too near as well. Two pyramid scales (0.125, 0.110) and four (0.113, 0.108; training
+seed 0 only) were no better. The benchmark keeps the release's upsampled scales.
+
 For scale, the same split of the same network trained on the **true** depth (Eigen's loss at
 learning rate 1e-3, the average, 1200 steps, 20 layouts; a probe, 2026-12-17, one thread):
 seed 1000's AbsRel 0.071, of which the car 0.015, static 5 to 10 m 0.024, 10 to 20 m 0.020,
@@ -590,6 +621,23 @@ if split and land and true_land:
     best = lambda r: r["factors"][int(np.argmin(r["error"]))]
     print(f"least photometric error on the car: f = {best(true_land)} with the true depth and poses, "
           f"f = {best(land)} with the trained networks (their prediction is f = 1, the truth f = {land['true_factor']})")
+    bias, basin = details.get("car_bias_by_depth"), details.get("parked_car_basin")
+    if bias and basin:  # recorded by long_corridor.py since 2026-12-18
+        fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+        bias = [b for b in bias if b["pixels"] >= 500]  # a few dozen pixels make no bar
+        labels = [f"{b['range'][0]:g}-{b['range'][1]:g}" for b in bias]
+        axes[0].bar(labels, [b["log_bias"] for b in bias], color="tab:orange")
+        axes[0].axhline(0, c="k", lw=0.8)
+        axes[0].set(xlabel="the car's true depth (m)", ylabel="mean log(D̂s / D)  (> 0: too far)",
+                    title="the trained network's bias on the car, by distance")
+        for k, r in basin.items():
+            axes[1].plot(r["factors"], r["error"], "o-", ms=3, label=f"1/{k} of the size")
+        axes[1].axvline(1.0, ls=":", c="gray")
+        axes[1].set(xlabel="factor f on the car's true depth", ylabel="photometric error on its pixels",
+                    title="a parked car within 4 m: the loss's basin, true depth and poses")
+        axes[1].legend(fontsize=8)
+        plt.tight_layout()
+        plt.show()
 else:
     print("no 'where the error sits' record in benchmarks/results.json yet (run benchmarks/long_corridor.py)")
 """)
@@ -617,9 +665,10 @@ md("""
   crop, caps, resize and clamp order are part of the number.
 * Per-image scaling hides scale drift; the per-frame ratios and the Table 5 registration
   fitness expose it.
-* The corridor benchmark's remaining error sits on the oncoming car (the photometric loss
-  prefers it at a nearer, wrong depth, and is flat around what the network predicts) and on
-  far static surfaces with little parallax.
+* The corridor benchmark's remaining error sits on the oncoming car and on far static
+  surfaces with little parallax. Near the camera the photometric loss's basin is a few per
+  cent of the depth wide, so the car stays too far; compared on downsampled images the basin
+  widens, and the loss's own minimum for an oncoming car, 0.6× its depth, wins instead.
 * Which of Table 2's and Table 5's claims reproduce in miniature is printed in section 5
   from the measured records, with the spread between seeds next to each gap: at this
   budget, one seed's difference is often smaller than the noise.
