@@ -576,7 +576,12 @@ much (0.055 → 0.065), and δ1 fell (0.873 and 0.868 against the benchmark's 0.
 wider basin the network finds the loss's own minimum for the oncoming car, 0.6× its depth
 (bias −0.3 to −0.5 at 4 to 15 m), and a parked car in the left lane of a test video then
 comes out too near as well. Two pyramid scales (0.125, 0.110) and four (0.113, 0.108; training
-seed 0 only) were no better. The benchmark keeps the release's upsampled scales.
+seed 0 only) were no better. Three pyramid scales for the first 600 steps and the release's two
+upsampled ones after them gave seed 1000 0.107 and 0.104, the three-video mean 0.098 and 0.100:
+the near static surfaces recover part of what they lost (5 to 20 m 0.063 and 0.058), the car
+stays at its motion-consistent depth. On the target video that is a gain on both seeds; on the
+three-video mean it is within the run-to-run noise, and the recipe would be neither the paper's
+multi-scale loss nor SfMLearner's. The benchmark keeps the release's upsampled scales.
 
 For scale, the same split of the same network trained on the **true** depth (Eigen's loss at
 learning rate 1e-3, the average, 1200 steps, 20 layouts; a probe, 2026-12-17, one thread):
