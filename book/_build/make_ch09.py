@@ -577,11 +577,17 @@ wider basin the network finds the loss's own minimum for the oncoming car, 0.6×
 (bias −0.3 to −0.5 at 4 to 15 m), and a parked car in the left lane of a test video then
 comes out too near as well. Two pyramid scales (0.125, 0.110) and four (0.113, 0.108; training
 seed 0 only) were no better. Three pyramid scales for the first 600 steps and the release's two
-upsampled ones after them gave seed 1000 0.107 and 0.104, the three-video mean 0.098 and 0.100:
-the near static surfaces recover part of what they lost (5 to 20 m 0.063 and 0.058), the car
-stays at its motion-consistent depth. On the target video that is a gain on both seeds; on the
-three-video mean it is within the run-to-run noise, and the recipe would be neither the paper's
-multi-scale loss nor SfMLearner's. The benchmark keeps the release's upsampled scales.
+upsampled ones after them gave seed 1000 0.107, 0.104 and 0.115 (training seeds 0, 1, 2; the
+recipe 0.116, 0.134 and 0.133), the three-video mean 0.098, 0.100 and 0.104 (0.097, 0.108,
+0.109): the near static surfaces recover part of what they lost, the car stays at its
+motion-consistent depth. That looks like progress towards the target, and it is mostly the
+metric. AbsRel charges $|\hat D s/D - 1|$: 0.55 for a car 1.55× too far, 0.40 for one at 0.6×,
+though both are about equally wrong in log terms ($|\log 1.55| = 0.44$, $|\log 0.6| = 0.51$).
+Measured as the mean $|\log(\hat D s/D)|$ on the car's pixels, the schedule is better only on
+seed 1000 (0.34 to 0.39 on the three seeds, against 0.43 for the benchmark's network and 0.48
+for the recipe's seed 2) and worse on seeds 1001 and 1002 (0.42 to 0.48 against 0.20 to 0.37),
+and on the static pixels it is no better; δ1, which counts a factor
+either way alike, did not rise. The benchmark keeps the release's upsampled scales.
 
 For scale, the same split of the same network trained on the **true** depth (Eigen's loss at
 learning rate 1e-3, the average, 1200 steps, 20 layouts; a probe, 2026-12-17, one thread):
