@@ -51,6 +51,20 @@ def mover_share(pred: np.ndarray, gt: np.ndarray, motion: np.ndarray) -> float:
     return float(on / total)
 
 
+def _frame_ratios(name: str, pred, gt: np.ndarray, motion: np.ndarray, dataset: str):
+    """Per frame, over its valid pixels (crop and caps of ``dataset``): (log(D̂·s/D), D, mover mask)
+    under the paper protocol; pred (N,1,h,w) resized as ``depth_errors`` does, gt and motion (N,H,W)."""
+    from scdepth_mini.metrics.depth import MAX_DEPTH, resize_pred, valid_mask
+    if np.ndim(gt) != 3 or np.shape(motion) != np.shape(gt) or len(pred) != len(gt):
+        raise ValueError(f"{name}: expected gt (N,H,W), motion of gt's shape and pred (N,1,h,w) with the "
+                         f"same N, got gt {np.shape(gt)}, motion {np.shape(motion)}, pred {tuple(np.shape(pred))}")
+    gt_t = torch.as_tensor(gt, dtype=torch.float32)[:, None]
+    pred = resize_pred(torch.as_tensor(pred, dtype=torch.float32), tuple(gt_t.shape[-2:])).numpy()[:, 0]
+    valid = valid_mask(gt_t, dataset).numpy()[:, 0]
+    for p, g, m, v in zip(pred, gt, motion, valid):
+        yield scaled_log_ratio(p[v], g[v], MAX_DEPTH[dataset]), g[v], m[v].astype(bool)
+
+
 DEPTH_RANGES = (0.0, 5.0, 10.0, 20.0, 40.0, 80.0)  # metres: the static pixels' depth ranges of error_split
 
 
@@ -65,18 +79,10 @@ def error_split(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti"
     pixels = the region's fraction of valid pixels, abs_rel its own mean |rel|, log_bias its mean
     log(D̂·s/D) (> 0: predicted too far).
     """
-    from scdepth_mini.metrics.depth import MAX_DEPTH, resize_pred, valid_mask
-    if np.ndim(gt) != 3 or np.shape(motion) != np.shape(gt) or len(pred) != len(gt):
-        raise ValueError(f"error_split: expected gt (N,H,W), motion of gt's shape and pred (N,1,h,w) with the "
-                         f"same N, got gt {np.shape(gt)}, motion {np.shape(motion)}, pred {tuple(np.shape(pred))}")
-    gt_t = torch.as_tensor(gt, dtype=torch.float32)[:, None]
-    pred = resize_pred(torch.as_tensor(pred, dtype=torch.float32), tuple(gt_t.shape[-2:])).numpy()[:, 0]
-    valid = valid_mask(gt_t, dataset).numpy()[:, 0]
     regions = [("mover", None)] + [(f"static {a:g}-{b:g} m", (a, b)) for a, b in zip(DEPTH_RANGES, DEPTH_RANGES[1:])]
     sums = {name: np.zeros(4) for name, _ in regions}  # part, pixel fraction (both per frame), log r and |rel| sums
     counts, frames = dict.fromkeys(sums, 0), []
-    for p, g, m, v in zip(pred, gt, motion, valid):
-        r, g, m = scaled_log_ratio(p[v], g[v], MAX_DEPTH[dataset]), g[v], m[v].astype(bool)
+    for r, g, m in _frame_ratios("error_split", pred, gt, motion, dataset):
         rel = np.abs(np.expm1(r))
         frames.append({"abs_rel": float(rel.mean()), "mover_pixels": float(m.mean())})
         for name, rng in regions:
@@ -99,18 +105,8 @@ def mover_bias_by_depth(pred, gt: np.ndarray, motion: np.ndarray, dataset: str =
     (per-frame median scale s over all valid pixels, crop and clamp as ``depth_errors``).
     pred (N,1,h,w) tensor or array (resized as ``depth_errors`` does); gt (N,H,W) metres; motion
     (N,H,W) bool. Returns [{"range": (lo, hi), "pixels": count, "log_bias"}] for non-empty ranges."""
-    from scdepth_mini.metrics.depth import MAX_DEPTH, resize_pred, valid_mask
-    if np.ndim(gt) != 3 or np.shape(motion) != np.shape(gt) or len(pred) != len(gt):
-        raise ValueError(f"mover_bias_by_depth: expected gt (N,H,W), motion of gt's shape and pred (N,1,h,w) "
-                         f"with the same N, got gt {np.shape(gt)}, motion {np.shape(motion)}, pred {tuple(np.shape(pred))}")
-    gt_t = torch.as_tensor(gt, dtype=torch.float32)[:, None]
-    pred = resize_pred(torch.as_tensor(pred, dtype=torch.float32), tuple(gt_t.shape[-2:])).numpy()[:, 0]
-    valid = valid_mask(gt_t, dataset).numpy()[:, 0]
-    r, d = [], []
-    for p, g, m, v in zip(pred, gt, motion, valid):
-        ratio, on = scaled_log_ratio(p[v], g[v], MAX_DEPTH[dataset]), m[v].astype(bool)
-        r.append(ratio[on]), d.append(g[v][on])
-    r, d = np.concatenate(r), np.concatenate(d)
+    frames = list(_frame_ratios("mover_bias_by_depth", pred, gt, motion, dataset))
+    r, d = (np.concatenate([f[k][f[2]] for f in frames]) for k in (0, 1))
     out = []
     for lo, hi in zip(edges, edges[1:]):
         sel = (d >= lo) & (d < hi)
@@ -140,6 +136,8 @@ def mover_landscape(depth_net, pose_net, seq, loss_cfg, factors=LANDSCAPE_FACTOR
     """
     from scdepth_mini.data import images_to_tensor
     from scdepth_mini.data.tensors import normalize
+    if not (isinstance(image_scale, int) and image_scale >= 1):
+        raise ValueError(f"mover_landscape: image_scale: expected an int ≥ 1, got {image_scale!r}")
     imgs, K = normalize(images_to_tensor(seq.images)), torch.as_tensor(seq.K, dtype=torch.float32)
     motion = torch.as_tensor(seq.motion_masks)[:, None].float()  # (N,1,H,W)
     lo, hi = depth_range or (0.0, np.inf)
