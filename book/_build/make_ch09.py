@@ -558,7 +558,7 @@ at 4 to 5 m. The reason is the width of the loss's basin, the right plot: with t
 and poses, the photometric error on a *parked* car's pixels within 4 m of the camera as its
 depth is scaled by $f$. At the training size, $f = 0.85$ or $1.2$ is already as bad as any
 wrong depth: a point 3 m ahead and 2 m to the side sits about 90 pixels from the image centre
-and moves $90 \cdot 0.6/3 \approx 18$ pixels between frames, so a 15 % depth error misplaces
+and moves $90 \\cdot 0.6/3 \\approx 18$ pixels between frames, so a 15 % depth error misplaces
 its match by about 3 pixels, beyond the reach of a 3×3 SSIM window and of bilinear sampling's
 gradient. A network that starts with an almost constant depth starts such pixels far off,
 and no gradient leads them back. On images downsampled by 4 that error is under a pixel, and
@@ -581,9 +581,9 @@ upsampled ones after them gave seed 1000 0.107, 0.104 and 0.115 (training seeds 
 recipe 0.116, 0.134 and 0.133), the three-video mean 0.098, 0.100 and 0.104 (0.097, 0.108,
 0.109): the near static surfaces recover part of what they lost, the car stays at its
 motion-consistent depth. That looks like progress towards the target, and it is mostly the
-metric. AbsRel charges $|\hat D s/D - 1|$: 0.55 for a car 1.55× too far, 0.40 for one at 0.6×,
-though both are about equally wrong in log terms ($|\log 1.55| = 0.44$, $|\log 0.6| = 0.51$).
-Measured as the mean $|\log(\hat D s/D)|$ on the car's pixels, the schedule is better only on
+metric. AbsRel charges $|\\hat D s/D - 1|$: 0.55 for a car 1.55× too far, 0.40 for one at 0.6×,
+though both are about equally wrong in log terms ($|\\log 1.55| = 0.44$, $|\\log 0.6| = 0.51$).
+Measured as the mean $|\\log(\\hat D s/D)|$ on the car's pixels, the schedule is better only on
 seed 1000 (0.34 to 0.39 on the three seeds, against 0.43 for the benchmark's network and 0.48
 for the recipe's seed 2) and worse on seeds 1001 and 1002 (0.42 to 0.48 against 0.20 to 0.37),
 and on the static pixels it is no better; δ1, which counts a factor
