@@ -128,6 +128,13 @@ CELLS = [
     near points move more between frames, so a relative depth error becomes a larger pixel error.
     Far away the curves flatten: when the depth is large, the warp barely depends on it — the
     photometric loss cannot tell 60 m from 80 m.
+
+    Gradient descent only follows the slope near where the network already is, so what matters
+    is also how *far* from $s = 1$ a curve still falls towards it: the loss's basin. The basin is
+    as wide as the 3×3 SSIM window and bilinear sampling reach, a pixel or two of displacement;
+    for very near points a small relative depth error already moves the match further than
+    that. Chapter 9 shows what this does to a car passing within a few metres, and how
+    comparing on downsampled images (`LossConfig(pyramid=True)`) widens the basin.
     """),
     md(r"""
     ## Why SSIM: lighting changes
