@@ -24,12 +24,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def steps_per_second(preset: str, timed: int = 5) -> float:
     from scdepth_mini.data.snippets import collate
-    from scdepth_mini.train import SnippetModel, TrainConfig, batch_indices, build_networks, datasets, train_step
+    from scdepth_mini.train import SnippetModel, TrainConfig, batch_indices, build_networks, train_step, training_datasets
     cfg = TrainConfig.preset(preset, train_frames=12, val_frames=2)
     device = torch.device("cpu")
     model = SnippetModel(*build_networks(cfg, device))
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    data, _ = datasets(cfg)
+    data, _ = training_datasets(cfg)
     times = []
     for step in range(timed + 1):
         batch = collate([data[i] for i in batch_indices(len(data), cfg.batch_size, 0, step)])

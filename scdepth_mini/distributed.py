@@ -27,6 +27,15 @@ class World:
         return self.rank == 0
 
 
+def resolve_device(name: str) -> torch.device:
+    """"auto" picks CUDA when available; "cuda" without a GPU is a clear error."""
+    if name == "auto":
+        name = "cuda" if torch.cuda.is_available() else "cpu"
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device: 'cuda' was requested but no CUDA device is available; use 'cpu' or 'auto'")
+    return torch.device(name)
+
+
 def setup(device: torch.device) -> tuple[World, torch.device]:
     """Join the process group when launched by torchrun; returns the world and this rank's device."""
     size = int(os.environ.get("WORLD_SIZE", "1"))

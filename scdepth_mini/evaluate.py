@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
+from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, render_sequence
 from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
 from scdepth_mini.metrics.trajectory import inverse_poses
 from scdepth_mini.inference import inference_rotations, predict_depths, predict_relative_poses
@@ -85,6 +85,9 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
     """Depth errors (paper protocol), scale consistency and Table 5 depth consistency of trained
     networks on a held-out rendered sequence at the training size ``cfg.height × cfg.width``
     (for a ``pose_source="gt"`` run, Table 5 uses the true poses: its PoseNet is untrained)."""
+    if scene is None and getattr(cfg, "data", None) is not None:
+        raise ValueError(f"scene: these networks were trained on data={cfg.data!r}, which holds no ground truth "
+                         f"to evaluate on; name a synthetic scene ({', '.join(SCENES)}) to test them there")
     scene = scene or cfg.scene
     seq = render_sequence(scene, frames, cfg.height, cfg.width, seed=seed, num_moving=cfg.num_moving)
     images = images_to_tensor(seq.images)

@@ -19,10 +19,12 @@ from tqdm.auto import tqdm
 
 import scdepth_mini.checkpoint as ckpt
 import scdepth_mini.distributed as distributed
+from scdepth_mini.distributed import resolve_device
 from scdepth_mini.averaging import WeightAverage
-from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, normalize, render_sequence
+from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, normalize
 from scdepth_mini.data.scenes import MAX_DEPTH
-from scdepth_mini.data.snippets import SnippetDataset, collate
+from scdepth_mini.data.snippets import SnippetDataset, batch_indices, collate
+from scdepth_mini.data.sources import check_data_options, training_datasets
 from scdepth_mini.geometry import inverse_pose
 from scdepth_mini.inference import predict_depths
 from scdepth_mini.objective import LossConfig, snippet_loss
@@ -68,6 +70,9 @@ class TrainConfig:
     ema: float = 0.0                 # decay of a moving average of the weights (0: off, as the authors)
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
+    data: "str | None" = None        # your frames instead of ``scene``: a prepared folder, a frame folder or a video
+    data_step: int = 1               # keep every data_step-th frame of ``data`` (30 fps → KITTI's 10: 3)
+    data_fov: "float | None" = None  # horizontal field of view (degrees) when ``data`` has no cam.txt
 
     def __post_init__(self):
         if self.scene not in SCENES:
@@ -91,6 +96,14 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.pose_source: expected one of {list(POSE_SOURCES)}, got {self.pose_source!r}")
         if self.device not in ("cpu", "cuda", "auto"):
             raise ValueError(f"TrainConfig.device: expected 'cpu', 'cuda' or 'auto', got {self.device!r}")
+        if self.data is not None:
+            if not (isinstance(self.data, str) and self.data):
+                raise ValueError(f"TrainConfig.data: expected a path (str) or None, got {self.data!r}")
+            for name in ("rectify", "pose_source"):
+                if getattr(self, name) == "gt":
+                    raise ValueError(f"TrainConfig.{name}: 'gt' needs ground-truth poses, which data={self.data!r} "
+                                     "does not have (rectify: use 'orb')")
+        check_data_options(self.data_step, self.data_fov)
 
     @classmethod
     def preset(cls, name: str, **overrides) -> "TrainConfig":
@@ -132,39 +145,11 @@ class TrainResult:
     seconds: float
 
 
-def resolve_device(name: str) -> torch.device:
-    """"auto" picks CUDA when available; "cuda" without a GPU is a clear error."""
-    if name == "auto":
-        name = "cuda" if torch.cuda.is_available() else "cpu"
-    if name == "cuda" and not torch.cuda.is_available():
-        raise ValueError("device: 'cuda' was requested but no CUDA device is available; use 'cpu' or 'auto'")
-    return torch.device(name)
-
-
 def build_networks(cfg: TrainConfig, device: torch.device) -> tuple[DepthNet, PoseNet]:
     """Fresh networks for ``cfg``, initialised from ``cfg.seed``."""
     torch.manual_seed(cfg.seed)
     return (DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales).to(device),
             PoseNet(cfg.pose_encoder).to(device))
-
-
-def datasets(cfg: TrainConfig) -> tuple[SnippetDataset, object]:
-    """The training snippets (layouts ``seed … seed + train_sequences − 1``) and the held-out
-    sequence (seed + 1000, a layout never trained on)."""
-    h, w, n = cfg.height, cfg.width, cfg.train_frames // cfg.train_sequences
-    videos = [render_sequence(cfg.scene, n, h, w, seed=cfg.seed + v, num_moving=cfg.num_moving)
-              for v in range(cfg.train_sequences)]
-    val_seq = render_sequence(cfg.scene, cfg.val_frames, h, w, seed=cfg.seed + 1000, num_moving=cfg.num_moving)
-    return SnippetDataset(videos, cfg.offset, cfg.augment, cfg.loss.profile, cfg.seed, cfg.rectify), val_seq
-
-
-def batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:
-    """Item indices of optimiser step ``step``: a permutation per epoch from (seed, epoch)."""
-    per_epoch = max(n // batch_size, 1)
-    epoch, k = divmod(step, per_epoch)
-    order = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 100_003 + epoch)).tolist()
-    order = (order * math.ceil(batch_size / n)) if n < batch_size else order
-    return order[k * batch_size:(k + 1) * batch_size]
 
 
 class SnippetModel(torch.nn.Module):
@@ -199,23 +184,53 @@ def build_optimizer(cfg: TrainConfig, depth_net: DepthNet, pose_net: PoseNet) ->
                             lr=cfg.lr, betas=(0.9, 0.999))
 
 
-def train_step(model, batch, cfg: TrainConfig, optimizer, device) -> dict:
-    """One Adam step on a collated batch; returns the loss terms as floats."""
+def snippet_terms(model, batch, cfg: TrainConfig, device):
+    """Eq. 1's terms (:class:`~scdepth_mini.objective.LossTerms`) of a collated batch: images
+    normalised, ``model`` (a SnippetModel) run on target and sources, the poses PoseNet's or,
+    with ``pose_source="gt"``, the snippets' true T_src_tgt (B,S,4,4), scaled, and its inverse."""
     img_tgt = normalize(batch.img_tgt.to(device))
     srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
     depth_tgt, depths_src, poses, poses_inv = model(img_tgt, srcs)
-    if poses is None:  # pose_source "gt": the snippet's true T_src_tgt (B,S,4,4), scaled, and its inverse
+    if poses is None:
         T = batch.T_src_tgt.clone()
         T[..., :3, 3] /= gt_pose_unit(cfg.scene)
         poses = [T[:, s].to(device) for s in range(len(srcs))]
         poses_inv = [inverse_pose(P) for P in poses]
     content = None if batch.content_src is None else [batch.content_src[:, s].to(device) for s in range(len(srcs))]
-    terms = snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), cfg.loss,
-                         content)
+    return snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), cfg.loss,
+                        content)
+
+
+def train_step(model, batch, cfg: TrainConfig, optimizer, device) -> dict:
+    """One Adam step on a collated batch; returns the loss terms as floats."""
+    terms = snippet_terms(model, batch, cfg, device)
     optimizer.zero_grad(set_to_none=True)
     terms.total.backward()
     optimizer.step()
     return {k: float(getattr(terms, k).detach()) for k in ("total", "photo", "geometry", "smooth", "pose_cycle")}
+
+
+def validate(nets: dict, val, cfg: TrainConfig, device) -> dict:
+    """Validation figures of ``nets`` ({"depth_net", "pose_net"}) on ``val``: a rendered
+    sequence → :func:`validate_depth`; a SnippetDataset without ground truth (``cfg.data``'s
+    val.txt scenes) → Eq. 1's terms averaged over its snippets (``val_total``, ``val_photo``,
+    ``val_geometry``, ``val_smooth``; the release's validation without GT), in eval mode, each
+    network's mode restored after; None → {}."""
+    if val is None:
+        return {}
+    if not isinstance(val, SnippetDataset):
+        return validate_depth(nets["depth_net"], val)
+    modes = {name: net.training for name, net in nets.items()}
+    model, sums = SnippetModel(nets["depth_net"], nets["pose_net"]).eval(), {}
+    with torch.no_grad():
+        for first in range(0, len(val), cfg.batch_size):
+            batch = collate([val[i] for i in range(first, min(first + cfg.batch_size, len(val)))])
+            terms = snippet_terms(model, batch, cfg, device)
+            for k in ("total", "photo", "geometry", "smooth"):
+                sums[f"val_{k}"] = sums.get(f"val_{k}", 0.0) + float(getattr(terms, k)) * len(batch.index)
+    for name, net in nets.items():
+        net.train(modes[name])
+    return {k: v / len(val) for k, v in sums.items()}
 
 
 def validate_depth(depth_net: DepthNet, seq) -> dict:
@@ -249,7 +264,7 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
         start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer, average)
     result = average.nets if average is not None else nets  # the model the run delivers
     model = distributed.wrap(SnippetModel(depth_net, pose_net if cfg.pose_source == "net" else None), world, device)
-    data, val_seq = datasets(cfg)
+    data, val = training_datasets(cfg)
     out = Path(out_dir) if out_dir is not None and world.is_main else None
     t0, last = time.perf_counter(), None
     bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not (progress and world.is_main),
@@ -265,7 +280,7 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
         bar.set_postfix({k: f"{v:.3f}" for k, v in history[-1].items()})
         done = step + 1
         if world.is_main and ((cfg.val_every and done % cfg.val_every == 0) or done == cfg.steps):
-            validation.append((done, validate_depth(result["depth_net"], val_seq)))
+            validation.append((done, validate(result, val, cfg, device)))
         if out is not None and ((cfg.checkpoint_every and done % cfg.checkpoint_every == 0) or done == cfg.steps):
             last = ckpt.save(out, cfg, depth_net, pose_net, optimizer, done, history, validation, average)
     distributed.barrier(world)

@@ -98,11 +98,11 @@ def test_gt_pose_source_warps_with_the_true_poses():
     from scdepth_mini.data.snippets import collate
     from scdepth_mini.geometry import inverse_pose
     from scdepth_mini.objective import snippet_loss
-    from scdepth_mini.train import build_networks, datasets, gt_pose_unit
+    from scdepth_mini.train import build_networks, gt_pose_unit, training_datasets
     cfg = tiny(pose_source="gt", steps=2)
     depth_net, pose_net = build_networks(cfg, torch.device("cpu"))
     initial_pose = weights(pose_net)
-    data, _ = datasets(cfg)
+    data, _ = training_datasets(cfg)
     batch = collate([data[i] for i in batch_indices(len(data), cfg.batch_size, cfg.seed, 0)])
     tgt, srcs = normalize(batch.img_tgt), [normalize(batch.imgs_src[:, s]) for s in range(2)]
     assert gt_pose_unit("corridor") == 40.0 and gt_pose_unit("room") == 5.0

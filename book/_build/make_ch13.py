@@ -28,7 +28,7 @@ the path from a video file to a trained model:
   **frame step**, and guess **intrinsics** from a field of view when you have none;
 * find **static spans** (a camera that stops teaches nothing, §3.4's auto-mask exists for
   exactly this) and split the clip around them;
-* a short **training run** on the clip with `SnippetDataset` (a few steps in fast mode);
+* a short **training run** on the clip with `TrainConfig(data=...)` (a few steps in fast mode);
 * **zero-shot**: the shipped model of the *other* scene on this video;
 * a checklist of what to verify with real data.
 
@@ -51,17 +51,16 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 from IPython.display import display
-from tqdm.auto import tqdm
 
-from scdepth_mini.data import check_motion, describe, load_image_folder, load_video, render_sequence, static_spans
-from scdepth_mini.data.folders import STATIC_THRESHOLD, VideoFrames, fov_intrinsics, frame_differences
-from scdepth_mini.data.snippets import SnippetDataset, collate
+from scdepth_mini.data import (check_motion, describe, load_image_folder, load_training_data, load_video,
+                               render_sequence, static_spans)
+from scdepth_mini.data.folders import STATIC_THRESHOLD, fov_intrinsics, frame_differences
 from scdepth_mini.data.tensors import images_to_tensor
 from scdepth_mini.demo_model import shipped_checkpoint
 from scdepth_mini.evaluate import evaluate_checkpoint
 from scdepth_mini.metrics import depth_errors
 from scdepth_mini.inference import predict_depths
-from scdepth_mini.train import SnippetModel, TrainConfig, batch_indices, build_networks, train_step
+from scdepth_mini.train import TrainConfig, train
 from scdepth_mini.viz import image_grid
 from scdepth_mini.viz.widgets import figure_app   # a figure redrawn on every slider change
 
@@ -167,35 +166,31 @@ md("""
 ## 3 · Train on it
 
 Snippets must not straddle the still stretch (a static pair gives every depth the same
-photometric error; the auto-mask of §3.4 would discard most of it anyway), so we cut the
-clip into its moving runs and give `SnippetDataset` the list — snippets never cross
-videos. `train()` renders its own synthetic scene, so for a clip of your own the loop is
-written out from the library's pieces: `SnippetModel`, `train_step` (Eq. 1 and one Adam
-step), `batch_indices`, `collate`. The preset `cpu-tiny` is the small network of chapter
-08; in fast mode it takes two steps of one snippet, which only shows that the pipeline runs.
+photometric error; the auto-mask of §3.4 would discard most of it anyway), so the clip is
+cut into its moving runs (`moving_runs`), and snippets never cross from one run to the next.
+`TrainConfig(data=...)` does all of this from a path: a video file, a folder of frames (with
+a `cam.txt` beside them if you have one) or an SC-Depth prepared folder, with `data_step`
+and `data_fov` playing the parts of `load_video`'s `step` and `fov_deg`, and every frame
+resized to the training size with $K$ following. `load_training_data` shows what it will
+read. From a shell, the same run is
+
+    scdepth-mini train --preset cpu-tiny --data my_clip.mp4 --data-step 3 --fov 65 --size 128x160 --out runs/mine
+
+Only a prepared folder's `val.txt` scenes give a validation split; without ground truth,
+validation reports Eq. 1's terms on them (what the release's `validate_without_gt` does).
+The preset `cpu-tiny` is the small network of chapter 08; in fast mode it takes two steps,
+which only shows that the pipeline runs.
 """)
 
 code("""
-cuts = [0] + [x for span in report.static_spans for x in span] + [len(video)]
-pieces = [VideoFrames(video.images[a:b], video.K, f"{video.name}[{a}:{b}]", video.source, video.frame_indices[a:b],
-                      video.intrinsics_note)
-          for a, b in zip(cuts[::2], cuts[1::2]) if b - a >= 3]
-data = SnippetDataset(pieces, offset=1, augment=True, seed=0)
-print(f"moving runs: {[p.name for p in pieces]} -> {len(data)} snippets")
+found = load_training_data(video_path, (128, 160), fov_deg=true_fov)
+print(found.note)
+print("moving runs:", [run.name for run in found.train])
 
-cfg = TrainConfig.preset("cpu-tiny", height=128, width=160, steps=2 if FAST else 200, batch_size=1 if FAST else 2,
-                         lr=5e-4, seed=0)
-device = torch.device("cpu")
-depth_net, pose_net = build_networks(cfg, device)
-model = SnippetModel(depth_net, pose_net)
-optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, betas=(0.9, 0.999))
-history = []
-model.train()
-for step in tqdm(range(cfg.steps), desc="train"):
-    data.epoch = step // max(len(data) // cfg.batch_size, 1)
-    batch = collate([data[i] for i in batch_indices(len(data), cfg.batch_size, cfg.seed, step)])
-    history.append(train_step(model, batch, cfg, optimizer, device))
-model.eval()
+cfg = TrainConfig.preset("cpu-tiny", data=str(video_path), data_fov=float(true_fov), height=128, width=160,
+                         steps=2 if FAST else 200, batch_size=1 if FAST else 2, lr=5e-4, seed=0)
+result = train(cfg)
+depth_net, history = result.depth_net, result.history
 
 fig, ax = plt.subplots(figsize=(7, 2.6), layout="constrained")
 for term in ("total", "photo", "geometry", "smooth"):
@@ -281,8 +276,9 @@ md("""
 >   `fov_intrinsics` and `check_motion` do these steps in memory here.
 > * The paper's real-world demo (Fig. 1) runs the KITTI models **without fine-tuning**; our
 >   zero-shot test above is the same idea between two synthetic scenes.
-> * The library's `train()` only renders its synthetic scenes; training on your own clip
->   uses the same step function (`train_step`) in a loop written in this notebook.
+> * The release trains only from prepared folders (and validates on their `val.txt` scenes);
+>   `TrainConfig(data=...)` also takes a video file or a plain folder of frames, and cuts
+>   out the stops the release expects you to have removed.
 """)
 
 md("""
@@ -290,7 +286,8 @@ md("""
 
 * `load_video` / `load_image_folder` → `VideoFrames` (images + $K$, with a note on where $K$
   came from); `step` sets the motion per pair; `check_motion` finds static spans to cut.
-* `SnippetDataset` takes a list of clips; the library's `train_step` trains on them.
+* `TrainConfig(data=path)` (`scdepth-mini train --data`) trains on a video, a folder of frames
+  or a prepared folder, cut into its moving runs (`moving_runs`, `load_training_data`).
 * Zero-shot from one scene to another works only as far as the scenes look alike — compare
   with an in-domain model before concluding anything.
 

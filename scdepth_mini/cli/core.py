@@ -2,8 +2,8 @@
 
     demo   render a synthetic snippet, evaluate every SC-Depth loss term and mask with
            ground-truth depth and pose, write a figure and a metrics JSON to --out.
-    train  train DepthNet + PoseNet on a synthetic scene from a preset (with ablation
-           switches); checkpoints and a history JSON go to --out.
+    train  train DepthNet + PoseNet on a synthetic scene (or --data: your frames) from a
+           preset (with ablation switches); checkpoints and a history JSON go to --out.
     eval   evaluate a checkpoint's depth on a held-out sequence; prints a table, writes JSON.
 """
 from __future__ import annotations
@@ -43,12 +43,19 @@ def add(sub) -> None:
 
 def _add_train(sub) -> None:
     from scdepth_mini.train import PRESETS
-    p = sub.add_parser("train", help="train DepthNet and PoseNet on a synthetic scene",
+    p = sub.add_parser("train", help="train DepthNet and PoseNet on a synthetic scene or your frames",
                        description="Train from a preset; options override it. Checkpoints go to --out.")
     p.add_argument("--preset", choices=list(PRESETS), default="cpu-tiny")
     p.add_argument("--out", required=True, help="folder for checkpoints and history.json")
     p.add_argument("--resume", default=None, help="checkpoint to continue from")
     p.add_argument("--scene", choices=SCENES)
+    p.add_argument("--data", metavar="PATH",
+                   help="train on your frames instead of a synthetic scene: an SC-Depth prepared folder "
+                        "(train.txt, val.txt, <scene>/cam.txt), a folder of frames or a video file")
+    p.add_argument("--data-step", type=int, metavar="N",
+                   help="keep every N-th frame of --data (a 30 fps clip with 3 moves like KITTI's 10 fps)")
+    p.add_argument("--fov", type=float, metavar="DEG",
+                   help="horizontal field of view of --data frames without a cam.txt (default: a 60° guess)")
     p.add_argument("--size", type=parse_size, metavar="HxW", help="multiples of 32, at least 64")
     p.add_argument("--steps", type=int)
     p.add_argument("--batch-size", type=int)
@@ -80,7 +87,8 @@ def _add_train(sub) -> None:
 def _add_eval(sub) -> None:
     p = sub.add_parser("eval", help="depth errors and scale consistency of a checkpoint")
     p.add_argument("--checkpoint", required=True)
-    p.add_argument("--scene", choices=SCENES, help="default: the checkpoint's training scene")
+    p.add_argument("--scene", choices=SCENES,
+                   help="default: the checkpoint's training scene (required for one trained on --data)")
     p.add_argument("--frames", type=int, default=40)
     p.add_argument("--seed", type=non_negative_int, default=1000, help="held-out sequence seed (default 1000)")
     p.add_argument("--json", default=None, help="write the figures here too")
@@ -93,7 +101,8 @@ def _train_config(args: argparse.Namespace):
                                   pose_lr=args.pose_lr,
                                   encoder=args.encoder, seed=args.seed, device=args.device,
                                   rectify=args.rectify, train_sequences=args.train_sequences,
-                                  offset=args.offset, pose_source=args.pose_source, ema=args.ema).items()
+                                  offset=args.offset, pose_source=args.pose_source, ema=args.ema,
+                                  data=args.data, data_step=args.data_step, data_fov=args.fov).items()
             if v is not None}
     if args.size:
         over["height"], over["width"] = args.size
@@ -124,7 +133,8 @@ def _train(args: argparse.Namespace) -> int:
     (out / "history.json").write_text(json.dumps({"config": cfg.to_dict(), "history": result.history,
                                                   "validation": result.validation, "seconds": result.seconds}))
     step, metrics = result.validation[-1]
-    print(f"step {step}: " + ", ".join(f"{k} {v:.4f}" for k, v in metrics.items()))
+    print(f"step {step}: " + (", ".join(f"{k} {v:.4f}" for k, v in metrics.items())
+                              or "no validation (only a prepared folder's val.txt gives one)"))
     print(f"{result.seconds:.1f} s; checkpoint {result.checkpoint}")
     return 0
 

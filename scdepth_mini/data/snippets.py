@@ -10,6 +10,7 @@ profiles differ only in how K follows: ``clean`` is exact for pixel centres at i
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -164,3 +165,12 @@ def collate(items: list[Snippet]) -> Snippet:
     return Snippet(stack("img_tgt"), stack("imgs_src"), stack("K"), stack("depth_tgt"),
                    stack("T_src_tgt"), torch.tensor([s.index for s in items]), torch.tensor([s.video for s in items]),
                    stack("content_src"))
+
+
+def batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:
+    """Item indices of optimiser step ``step``: a permutation per epoch from (seed, epoch)."""
+    per_epoch = max(n // batch_size, 1)
+    epoch, k = divmod(step, per_epoch)
+    order = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 100_003 + epoch)).tolist()
+    order = (order * math.ceil(batch_size / n)) if n < batch_size else order
+    return order[k * batch_size:(k + 1) * batch_size]

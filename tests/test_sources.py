@@ -1,0 +1,179 @@
+"""Tests for data/sources.py and training on your own frames (TrainConfig.data, --data)."""
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from scdepth_mini.data import VideoFrames, load_training_data, moving_runs, render_sequence
+from scdepth_mini.data.scenes import intrinsics
+from scdepth_mini.train import TrainConfig, load_checkpoint, train
+
+SIZE = (64, 96)  # the training size; the files are written at 96x144 (1.5x), so every loader resizes
+
+
+def write_frames(folder, images):
+    folder.mkdir(parents=True, exist_ok=True)
+    for i, img in enumerate(images):
+        cv2.imwrite(str(folder / f"{i:06d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+
+
+def write_cam(folder, K):
+    (folder / "cam.txt").write_text("\n".join(" ".join(f"{v:.17g}" for v in row) for row in K) + "\n")
+
+
+@pytest.fixture(scope="module")
+def clips():
+    """Two corridor layouts at 96x144 (7 and 5 frames) and a room clip whose camera stops for frames 4-6."""
+    stop = render_sequence("room", 10, 96, 144, seed=2, static_spans=[(4, 7)])
+    return render_sequence("corridor", 7, 96, 144, seed=0), render_sequence("corridor", 5, 96, 144, seed=1), stop
+
+
+@pytest.fixture
+def prepared(tmp_path, clips):
+    """root/ in the SC-Depth layout: scenes a, b for training, v for validation."""
+    for name, seq in zip("abv", (clips[0], clips[2], clips[1])):
+        write_frames(tmp_path / name, seq.images)
+        write_cam(tmp_path / name, seq.K)
+    (tmp_path / "train.txt").write_text("a\nb\n")
+    (tmp_path / "val.txt").write_text("v\n")
+    return tmp_path
+
+
+def frames_of(seq, name="clip"):
+    return VideoFrames(seq.images, seq.K, name, "-", tuple(range(len(seq.images))), "given")
+
+
+class TestMovingRuns:
+    def test_cut_at_the_stop(self, clips):
+        """The room camera stands still for frames 4-6 (render_sequence's static span (4, 7)):
+        the runs are frames 0-3 and 7-9, with the frame indices they came from."""
+        runs = moving_runs(frames_of(clips[2]))
+        assert [r.name for r in runs] == ["clip[0:4]", "clip[7:10]"]
+        assert runs[1].frame_indices == (7, 8, 9) and np.array_equal(runs[1].images, clips[2].images[7:])
+        assert [r.name for r in moving_runs(frames_of(clips[2]), min_frames=4)] == ["clip[0:4]"]
+
+    def test_a_clip_that_never_stops_is_kept_whole(self, clips):
+        video = frames_of(clips[0])
+        assert moving_runs(video) == [video]
+
+    def test_still_clip_has_no_run(self, clips):
+        still = VideoFrames(np.repeat(clips[0].images[:1], 5, 0), clips[0].K, "still", "-", tuple(range(5)), "given")
+        assert moving_runs(still) == []
+
+
+class TestLoadTrainingData:
+    def test_prepared_folder(self, prepared, clips):
+        data = load_training_data(prepared, SIZE)
+        assert data.kind == "prepared"
+        assert [v.name for v in data.train] == ["a", "b[0:4]", "b[7:10]"] and [v.name for v in data.val] == ["v"]
+        assert all(v.images.shape[1:3] == SIZE for v in data.train + data.val)
+        # K follows the 1.5x downscale exactly: the scene's own K at the training size (pixel centres at integers)
+        np.testing.assert_allclose(data.train[0].K, intrinsics("corridor", *SIZE), atol=1e-9)
+        np.testing.assert_allclose(data.train[1].K, intrinsics("room", *SIZE), atol=1e-9)
+        assert "14 in 3 moving run(s)" in data.note and "cam.txt" in data.note and "1 run(s) from val.txt" in data.note
+
+    def test_step(self, prepared):
+        data = load_training_data(prepared, SIZE, step=2)
+        assert data.train[0].frame_indices == (0, 2, 4, 6)  # scene a, 7 frames
+        assert "every 2" in data.note
+
+    def test_frame_folder_with_and_without_cam_txt(self, tmp_path, clips):
+        write_frames(tmp_path / "f", clips[0].images)
+        guess = load_training_data(tmp_path / "f", SIZE)
+        assert guess.kind == "folder" and guess.val == () and "60° horizontal field-of-view guess" in guess.note
+        assert guess.train[0].K[0, 0] == pytest.approx((SIZE[1] / 2) / np.tan(np.radians(30)))
+        assert "validation: none" in guess.note
+        fov = load_training_data(tmp_path / "f", SIZE, fov_deg=90.0)
+        assert fov.train[0].K[0, 0] == pytest.approx(SIZE[1] / 2)
+        write_cam(tmp_path / "f", clips[0].K)
+        calibrated = load_training_data(tmp_path / "f", SIZE)
+        np.testing.assert_allclose(calibrated.train[0].K, intrinsics("corridor", *SIZE), atol=1e-9)
+        assert str(tmp_path / "f" / "cam.txt") in calibrated.note
+        with pytest.raises(ValueError, match="data_fov: .*cam.txt gives the folder's K"):
+            load_training_data(tmp_path / "f", SIZE, fov_deg=60.0)
+
+    def test_video_file(self, tmp_path, clips):
+        path = tmp_path / "clip.avi"
+        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (144, 96))
+        if not writer.isOpened():
+            pytest.skip("this OpenCV build cannot write MJPG .avi files (no video encoder)")
+        for img in clips[0].images:
+            writer.write(cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+        writer.release()
+        data = load_training_data(path, SIZE, fov_deg=70.0)
+        assert data.kind == "video" and len(data.train) == 1 and data.train[0].images.shape == (7, *SIZE, 3)
+        assert "70° horizontal field of view" in data.note
+
+    def test_errors_name_the_input(self, tmp_path, prepared, clips):
+        with pytest.raises(FileNotFoundError, match="data: .*nowhere not found"):
+            load_training_data(tmp_path / "nowhere", SIZE)
+        with pytest.raises(ValueError, match="data_fov: .*prepared folder"):
+            load_training_data(prepared, SIZE, fov_deg=60.0)
+        with pytest.raises(ValueError, match="data_step: expected an int ≥ 1"):
+            load_training_data(prepared, SIZE, step=0)
+        with pytest.raises(ValueError, match="data_fov: expected .* got 180"):
+            load_training_data(prepared, SIZE, fov_deg=180)
+        with pytest.raises(ValueError, match="no moving stretch of at least 9 frames"):  # offset 4: all runs shorter
+            load_training_data(prepared, SIZE, min_frames=9)
+        (tmp_path / "b" / "cam.txt").unlink()
+        with pytest.raises(FileNotFoundError, match="b/cam.txt: missing"):
+            load_training_data(prepared, SIZE)
+        write_frames(tmp_path / "still", np.repeat(clips[0].images[:1], 6, 0))
+        with pytest.raises(ValueError, match="still has no moving stretch of at least 3 frames.*camera must move"):
+            load_training_data(tmp_path / "still", SIZE)
+
+
+def test_train_on_a_prepared_folder(prepared):
+    """Two steps on the folder; the validation figures are Eq. 1's terms on the val.txt scene's
+    snippets (no ground truth, no augmentation): snippet_loss on those 3 snippets, computed here
+    with the result's networks in eval mode. The checkpoint keeps the data path, and evaluating
+    it needs a named synthetic scene."""
+    from scdepth_mini.data import normalize
+    from scdepth_mini.data.snippets import SnippetDataset, collate
+    from scdepth_mini.evaluate import evaluate_networks
+    from scdepth_mini.objective import snippet_loss
+    cfg = TrainConfig.preset("cpu-tiny", height=SIZE[0], width=SIZE[1], steps=2, batch_size=4, data=str(prepared))
+    res = train(cfg, out_dir=prepared / "run", progress=False)
+    (step, figures), = res.validation
+    assert step == 2 and set(figures) == {"val_total", "val_photo", "val_geometry", "val_smooth"}
+    items = SnippetDataset(list(load_training_data(prepared, SIZE).val), 1, False, "clean", 0)
+    batch = collate([items[i] for i in range(len(items))])  # the 3 snippets of scene v: one batch of ≤ 4
+    tgt, srcs = normalize(batch.img_tgt), [normalize(x) for x in batch.imgs_src.unbind(1)]
+    d, p = res.depth_net, res.pose_net
+    with torch.no_grad():
+        terms = snippet_loss(tgt, srcs, d(tgt), [d(s) for s in srcs], [p(tgt, s) for s in srcs],
+                             [p(s, tgt) for s in srcs], batch.K, cfg.loss)
+    for k in ("total", "photo", "geometry", "smooth"):
+        assert figures[f"val_{k}"] == pytest.approx(float(getattr(terms, k)), rel=1e-6), k
+    _, _, saved = load_checkpoint(res.checkpoint)
+    assert saved.data == str(prepared) and saved.data_step == 1
+    with pytest.raises(ValueError, match="trained on data=.*no ground truth.*name a synthetic scene"):
+        evaluate_networks(res.depth_net, res.pose_net, saved, frames=3)
+    assert evaluate_networks(res.depth_net, res.pose_net, saved, "corridor", frames=3).frames == 3
+
+
+def test_config_refuses_ground_truth_options_with_data():
+    with pytest.raises(ValueError, match="TrainConfig.rectify: 'gt' needs ground-truth poses"):
+        TrainConfig(data="clip.mp4", rectify="gt")
+    with pytest.raises(ValueError, match="TrainConfig.pose_source: 'gt'"):
+        TrainConfig(data="clip.mp4", pose_source="gt")
+    with pytest.raises(ValueError, match="TrainConfig.data: expected a path"):
+        TrainConfig(data="")
+    with pytest.raises(ValueError, match="data_step"):
+        TrainConfig(data_step=0)
+
+
+def test_cli_train_on_data(tmp_path, clips, capsys):
+    from scdepth_mini import cli
+    write_frames(tmp_path / "frames", clips[0].images)
+    args = ["train", "--preset", "cpu-tiny", "--out", str(tmp_path / "run"), "--size", "64x96", "--steps", "1",
+            "--data", str(tmp_path / "frames"), "--data-step", "2", "--fov", "75"]
+    assert cli.main(args) == 0
+    assert "no validation (only a prepared folder's val.txt gives one)" in capsys.readouterr().out
+    _, _, cfg = load_checkpoint(tmp_path / "run" / "last.pt")
+    assert cfg.data == str(tmp_path / "frames") and cfg.data_step == 2 and cfg.data_fov == 75
+    assert cli.main(["eval", "--checkpoint", str(tmp_path / "run" / "last.pt"), "--frames", "3"]) == 2
+    assert "name a synthetic scene" in capsys.readouterr().err
+    assert cli.main(args[:-2] + ["--fov", "0"]) == 2
+    assert "data_fov" in capsys.readouterr().err
+
