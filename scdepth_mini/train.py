@@ -264,7 +264,7 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
         start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer, average)
     result = average.nets if average is not None else nets  # the model the run delivers
     model = distributed.wrap(SnippetModel(depth_net, pose_net if cfg.pose_source == "net" else None), world, device)
-    data, val = training_datasets(cfg)
+    data, val = training_datasets(cfg, report=tqdm.write if progress and world.is_main else None)
     out = Path(out_dir) if out_dir is not None and world.is_main else None
     t0, last = time.perf_counter(), None
     bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not (progress and world.is_main),

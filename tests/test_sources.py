@@ -169,7 +169,9 @@ def test_cli_train_on_data(tmp_path, clips, capsys):
     args = ["train", "--preset", "cpu-tiny", "--out", str(tmp_path / "run"), "--size", "64x96", "--steps", "1",
             "--data", str(tmp_path / "frames"), "--data-step", "2", "--fov", "75"]
     assert cli.main(args) == 0
-    assert "no validation (only a prepared folder's val.txt gives one)" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "no validation (only a prepared folder's val.txt gives one)" in out
+    assert "4 in 1 moving run(s)" in out and "K from a 75° horizontal field of view" in out  # 7 frames, step 2
     _, _, cfg = load_checkpoint(tmp_path / "run" / "last.pt")
     assert cfg.data == str(tmp_path / "frames") and cfg.data_step == 2 and cfg.data_fov == 75
     assert cli.main(["eval", "--checkpoint", str(tmp_path / "run" / "last.pt"), "--frames", "3"]) == 2

@@ -163,13 +163,15 @@ def _scene_names(root: Path, split: str) -> list[str]:
     return names
 
 
-def load_prepared_folder(root, split: str = "train") -> list[VideoFrames]:
+def load_prepared_folder(root, split: str = "train", step: int = 1, resize=None) -> list[VideoFrames]:
     """Load the scenes of one split of an SC-Depth prepared folder.
 
     Layout: ``root/train.txt`` and ``root/val.txt`` list scene folder names one per line;
     ``root/<scene>/`` holds frames (*.jpg / *.png, in name order) and ``cam.txt`` (K, 3×3).
-    Returns one :class:`VideoFrames` per listed scene (at least 3 frames each).
+    Returns one :class:`VideoFrames` per listed scene (at least 3 frames each), every
+    ``step``-th frame, resized to ``resize`` = (H, W) scene by scene when given (K follows).
     """
+    _check_step(step)
     root = Path(root)
     videos = []
     for name in _scene_names(root, split):
@@ -180,8 +182,8 @@ def load_prepared_folder(root, split: str = "train") -> list[VideoFrames]:
         if len(paths) < 3:
             raise ValueError(f"{folder}: a scene needs at least 3 frames for one snippet, found {len(paths)}")
         K = read_cam_txt(folder / "cam.txt")
-        images = _stack([_read_frame(p) for p in paths], paths)
-        videos.append(VideoFrames(images, K, name, str(folder), tuple(range(len(paths))),
+        images, K = _resize(_stack([_read_frame(p) for p in paths[::step]], paths[::step]), K, resize)
+        videos.append(VideoFrames(images, K, name, str(folder), tuple(range(0, len(paths), step)),
                                   f"K from {folder / 'cam.txt'}"))
     return videos
 

@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .folders import (STATIC_THRESHOLD, VideoFrames, _resize, load_image_folder, load_prepared_folder, load_video,
+from .folders import (STATIC_THRESHOLD, VideoFrames, load_image_folder, load_prepared_folder, load_video,
                       read_cam_txt, static_spans)
 from .snippets import SnippetDataset
 from .synthetic import render_sequence
@@ -50,23 +50,14 @@ def moving_runs(video: VideoFrames, threshold: float = STATIC_THRESHOLD, min_fra
             for a, b in zip(cuts[::2], cuts[1::2]) if b - a >= min_frames]
 
 
-def _thinned(video: VideoFrames, step: int, size) -> VideoFrames:
-    """Every ``step``-th frame of ``video``, resized to ``size`` (H, W) with K following."""
-    images, K = video.images[::step], video.K
-    if images.shape[1:3] != tuple(size):
-        images, K = _resize(images, K, tuple(size))
-    return VideoFrames(images, K, video.name, video.source, video.frame_indices[::step], video.intrinsics_note)
-
-
 def _read(path: Path, step: int, fov_deg, size) -> "tuple[str, list, list]":
     """(kind, train videos, val videos) at ``size``, every ``step``-th frame, before the cut."""
     if path.is_dir() and (path / "train.txt").is_file():
         if fov_deg is not None:
             raise ValueError(f"data_fov: {path} is a prepared folder whose scenes carry their K in cam.txt; "
                              f"a field of view is only for frames without calibration, got {fov_deg!r}")
-        val = load_prepared_folder(path, "val") if (path / "val.txt").is_file() else []
-        return "prepared", [_thinned(v, step, size) for v in load_prepared_folder(path)], \
-            [_thinned(v, step, size) for v in val]
+        val = load_prepared_folder(path, "val", step, size) if (path / "val.txt").is_file() else []
+        return "prepared", load_prepared_folder(path, "train", step, size), val
     if path.is_dir():
         cam = path / "cam.txt"
         if cam.is_file() and fov_deg is not None:
@@ -126,17 +117,19 @@ def load_training_data(path, size, step: int = 1, fov_deg: "float | None" = None
     return TrainingData(tuple(runs), tuple(val_runs), kind, "\n".join(lines))
 
 
-def training_datasets(cfg) -> "tuple[SnippetDataset, object]":
+def training_datasets(cfg, report=None) -> "tuple[SnippetDataset, object]":
     """The training snippets of a ``TrainConfig`` and what its validation runs on. Synthetic
     (``cfg.data`` None): layouts ``seed … seed + train_sequences − 1`` and the held-out
     sequence (seed + 1000, a layout never trained on). ``cfg.data``: its moving runs
-    (:func:`load_training_data`) and the snippets of its val.txt scenes (not augmented; None
-    when there are none)."""
+    (:func:`load_training_data`; ``report``, e.g. print, is given its note) and the snippets
+    of its val.txt scenes (not augmented; None when there are none)."""
     def snippets(videos, augmented):
         return SnippetDataset(list(videos), cfg.offset, augmented, cfg.loss.profile, cfg.seed, cfg.rectify)
     h, w = cfg.height, cfg.width
     if cfg.data is not None:
         found = load_training_data(cfg.data, (h, w), cfg.data_step, cfg.data_fov, 2 * cfg.offset + 1)
+        if report is not None:
+            report(found.note)
         return snippets(found.train, cfg.augment), (snippets(found.val, False) if found.val else None)
     n = cfg.train_frames // cfg.train_sequences
     videos = [render_sequence(cfg.scene, n, h, w, seed=cfg.seed + v, num_moving=cfg.num_moving)
