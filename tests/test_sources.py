@@ -176,6 +176,32 @@ def test_cli_train_on_data(tmp_path, clips, capsys):
     assert cfg.data == str(tmp_path / "frames") and cfg.data_step == 2 and cfg.data_fov == 75
     assert cli.main(["eval", "--checkpoint", str(tmp_path / "run" / "last.pt"), "--frames", "3"]) == 2
     assert "name a synthetic scene" in capsys.readouterr().err
+    assert cli.main(["viz", "train", "--checkpoint", str(tmp_path / "run" / "last.pt"), "--rrd", str(tmp_path / "r.rrd")]) == 2
+    assert "no ground truth to draw" in capsys.readouterr().err and not (tmp_path / "r.rrd").exists()
     assert cli.main(args[:-2] + ["--fov", "0"]) == 2
     assert "data_fov" in capsys.readouterr().err
 
+
+
+def test_cli_predict_writes_depth_maps(tmp_path, clips, capsys):
+    """The shipped corridor checkpoint on a folder of 96x144 frames (every 2nd): the .npy files
+    are its prediction on the frames resized to 64x224 (predict_depths on load_image_folder's
+    output), named by the original frame index; the PNGs are colour images of that size."""
+    from scdepth_mini import cli
+    from scdepth_mini.data import images_to_tensor, load_image_folder
+    from scdepth_mini.demo_model import shipped_checkpoint
+    from scdepth_mini.inference import predict_depths
+    write_frames(tmp_path / "frames", clips[0].images)
+    ckpt = shipped_checkpoint("corridor", "full")
+    assert cli.main(["predict", "--checkpoint", str(ckpt), "--data", str(tmp_path / "frames"), "--data-step", "2",
+                     "--out", str(tmp_path / "out")]) == 0
+    assert "4 frames of frames at 64x224" in capsys.readouterr().out
+    depth_net, _, _ = load_checkpoint(ckpt)
+    video = load_image_folder(tmp_path / "frames", step=2, resize=(64, 224))
+    expected = predict_depths(depth_net, images_to_tensor(video.images))[:, 0].numpy()
+    for k, i in enumerate((0, 2, 4, 6)):
+        np.testing.assert_array_equal(np.load(tmp_path / "out" / "depth" / f"{i:06d}.npy"), expected[k])
+        assert cv2.imread(str(tmp_path / "out" / "vis" / f"{i:06d}.png")).shape == (64, 224, 3)
+    assert cli.main(["predict", "--checkpoint", str(ckpt), "--data", str(tmp_path / "none.mp4"),
+                     "--out", str(tmp_path / "x")]) == 2
+    assert "none.mp4: video file not found" in capsys.readouterr().err

@@ -288,6 +288,8 @@ md("""
   came from); `step` sets the motion per pair; `check_motion` finds static spans to cut.
 * `TrainConfig(data=path)` (`scdepth-mini train --data`) trains on a video, a folder of frames
   or a prepared folder, cut into its moving runs (`moving_runs`, `load_training_data`).
+  `scdepth-mini predict --checkpoint C --data clip.mp4 --out DIR` then writes the depth of
+  every frame (`.npy`, and a colour `.png` to look at).
 * Zero-shot from one scene to another works only as far as the scenes look alike — compare
   with an in-domain model before concluding anything.
 

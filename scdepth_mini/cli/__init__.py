@@ -2,7 +2,7 @@
 
 Each module named in SUBCOMMAND_MODULES has ``add(sub)``, which registers its subcommands on
 the argparse subparsers with ``set_defaults(func=...)``; ``func(args)`` returns the exit code.
-    core    demo, train, eval
+    core    demo, train, eval, predict
     slam    slam (Pseudo-RGBD SLAM and the monocular baseline on a synthetic scene)
     course  release, grade (the course's instructor tools)
     viz     viz scene | train | slam (rerun recordings)

@@ -1,10 +1,11 @@
-"""The library's own subcommands: demo, train, eval.
+"""The library's own subcommands: demo, train, eval, predict.
 
     demo   render a synthetic snippet, evaluate every SC-Depth loss term and mask with
            ground-truth depth and pose, write a figure and a metrics JSON to --out.
     train  train DepthNet + PoseNet on a synthetic scene (or --data: your frames) from a
            preset (with ablation switches); checkpoints and a history JSON go to --out.
     eval   evaluate a checkpoint's depth on a held-out sequence; prints a table, writes JSON.
+    predict  a checkpoint's depth maps of a video file or a folder of frames (.npy + .png).
 """
 from __future__ import annotations
 
@@ -39,6 +40,7 @@ def add(sub) -> None:
     demo.set_defaults(func=_demo)
     _add_train(sub)
     _add_eval(sub)
+    _add_predict(sub)
 
 
 def _add_train(sub) -> None:
@@ -93,6 +95,59 @@ def _add_eval(sub) -> None:
     p.add_argument("--seed", type=non_negative_int, default=1000, help="held-out sequence seed (default 1000)")
     p.add_argument("--json", default=None, help="write the figures here too")
     p.set_defaults(func=_eval)
+
+
+def _add_predict(sub) -> None:
+    p = sub.add_parser("predict", help="depth maps of your frames from a checkpoint",
+                       description="Run a checkpoint's DepthNet on a video file or a folder of frames, resized "
+                                   "to the checkpoint's size, and write per frame depth/NNNNNN.npy (float32 "
+                                   "H x W, the network's unit: consistent along a video, not metres) and "
+                                   "vis/NNNNNN.png (inverse depth, magma colours, one range for the whole "
+                                   "video), named by the frame's index in the original; frames.json says which.")
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--data", required=True, metavar="PATH", help="a video file or a folder of frames")
+    p.add_argument("--data-step", type=int, default=1, metavar="N", help="every N-th frame (default 1)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=_predict)
+
+
+def _predict(args: argparse.Namespace) -> int:
+    from pathlib import Path
+    import numpy as np
+    from scdepth_mini.data import images_to_tensor, load_image_folder, load_video
+    from scdepth_mini.inference import predict_depths
+    from scdepth_mini.train import load_checkpoint
+    try:
+        depth_net, _, cfg = load_checkpoint(args.checkpoint)
+        load = load_image_folder if Path(args.data).is_dir() else load_video
+        video = load(args.data, step=args.data_step, resize=(cfg.height, cfg.width))
+    except (ValueError, FileNotFoundError) as e:
+        print(f"scdepth-mini predict: error: {e}", file=sys.stderr)
+        return 2
+    depths = predict_depths(depth_net, images_to_tensor(video.images))[:, 0].numpy()
+    _write_depths(Path(args.out), depths, video.frame_indices, {"checkpoint": str(args.checkpoint),
+                                                               "data": str(args.data), "step": args.data_step})
+    print(f"{len(depths)} frames of {video.name} at {cfg.height}x{cfg.width}: depth/ and vis/ in {args.out} "
+          f"(median depth {float(np.median(depths)):.3f} in the network's unit)")
+    return 0
+
+
+def _write_depths(out, depths, frame_indices, record: dict) -> None:
+    """depth/NNNNNN.npy and vis/NNNNNN.png for depths (N,H,W); the colours span the 1st to 99th
+    percentile of the video's inverse depth (near = bright); frames.json lists the indices."""
+    import json
+    import cv2
+    import numpy as np
+    (out / "depth").mkdir(parents=True, exist_ok=True)
+    (out / "vis").mkdir(exist_ok=True)
+    disp = 1.0 / depths
+    lo, hi = np.percentile(disp, [1, 99])
+    for d, q, i in zip(depths, disp, frame_indices):
+        np.save(out / "depth" / f"{i:06d}.npy", d.astype(np.float32))
+        grey = np.clip((q - lo) / max(hi - lo, 1e-12) * 255, 0, 255).astype(np.uint8)
+        cv2.imwrite(str(out / "vis" / f"{i:06d}.png"), cv2.applyColorMap(grey, cv2.COLORMAP_MAGMA))
+    (out / "frames.json").write_text(json.dumps({**record, "frame_indices": [int(i) for i in frame_indices],
+                                                 "height": int(depths.shape[1]), "width": int(depths.shape[2])}))
 
 
 def _train_config(args: argparse.Namespace):
