@@ -529,7 +529,18 @@ The static error grows with distance. Driving forward by $\\Delta Z$ moves a poi
 $u$ pixels from the image centre by about $u\\,\\Delta Z / Z$ pixels: a wall 5 m to the side and
 30 m ahead sits $130 \\cdot 5/30 \\approx 22$ pixels from the centre (focal length 130 pixels at
 224 wide) and moves $22 \\cdot 0.6/30 \\approx 0.4$ pixels per frame, so a tenth of a pixel of
-matching error is a quarter of its depth. The car is the other part, and the right plot
+matching error is a quarter of its depth. Could part of that be our renderer? It casts one
+ray through each pixel's centre, where a camera's pixel collects the light over its whole
+area; a texture finer than a pixel then aliases, and a far surface's colour at a pixel
+changes from frame to frame in a way no warp can reproduce. With the true depth and poses,
+Eq. 2's error on seed 1000's static pixels 20 to 80 m away is 0.10 with one ray per pixel
+and 0.054 when each pixel averages 3×3 rays (a probe, 2026-12-18), but the curve around the
+truth is almost flat either way (a depth 15 % off raises it by 4 % and by 9 %). Trained and
+scored on such box-filtered renders (the recipe, one thread, training seeds 0 and 1), seed
+1000's AbsRel was 0.105 and 0.132 (one ray: 0.116 and 0.134), the three-video mean 0.095
+and 0.106 (0.097 and 0.108), and the static part 10 to 20 m away 0.029 and 0.031, where it
+was: the far error is the missing parallax, not aliasing, and the renderer keeps its one
+ray per pixel. The car is the other part, and the right plot
 shows why the network gets it wrong. It multiplies the depth of the car's pixels (in the
 target frame and in both neighbours) by a factor $f$ and measures the photometric error of
 Eq. 2 on those pixels (`heldout.mover_landscape`). With the **true** depth and poses
