@@ -171,8 +171,8 @@ cut into its moving runs (`moving_runs`), and snippets never cross from one run 
 `TrainConfig(data=...)` does all of this from a path: a video file, a folder of frames (with
 a `cam.txt` beside them if you have one) or an SC-Depth prepared folder, with `data_step`
 and `data_fov` playing the parts of `load_video`'s `step` and `fov_deg`, and every frame
-resized to the training size with $K$ following. `load_training_data` shows what it will
-read. From a shell, the same run is
+resized to the training size with $K$ following; `train()` prints what it read
+(`load_training_data` returns the same as a `TrainingData`). From a shell, the same run is
 
     scdepth-mini train --preset cpu-tiny --data my_clip.mp4 --data-step 3 --fov 65 --size 128x160 --out runs/mine
 
@@ -184,8 +184,7 @@ which only shows that the pipeline runs.
 
 code("""
 found = load_training_data(video_path, (128, 160), fov_deg=true_fov)
-print(found.note)
-print("moving runs:", [run.name for run in found.train])
+print("moving runs:", [f"{run.name}: {len(run)} frames" for run in found.train])
 
 cfg = TrainConfig.preset("cpu-tiny", data=str(video_path), data_fov=float(true_fov), height=128, width=160,
                          steps=2 if FAST else 200, batch_size=1 if FAST else 2, lr=5e-4, seed=0)
