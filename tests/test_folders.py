@@ -4,10 +4,12 @@ import math
 import cv2
 import numpy as np
 import pytest
+import torch
 
 from scdepth_mini.data import render_sequence
-from scdepth_mini.data.folders import (VideoFrames, check_motion, describe, fov_intrinsics, load_image_folder,
-                                       load_prepared_folder, load_video, static_spans)
+from scdepth_mini.data.folders import (FrameFiles, VideoFrames, check_motion, describe, fov_intrinsics,
+                                       frame_differences, load_image_folder, load_prepared_folder, load_video,
+                                       static_spans)
 from scdepth_mini.data.snippets import SnippetDataset
 
 H, W = 64, 96
@@ -154,3 +156,37 @@ def test_snippet_dataset_accepts_video_frames(prepared):
     item = SnippetDataset(video)[0]
     assert item.img_tgt.shape == (3, H, W) and item.imgs_src.shape == (2, 3, H, W)
     assert item.depth_tgt is None and item.T_src_tgt is None and item.index == 1
+
+
+class TestFrameFiles:
+    """Lazy frames (FrameFiles): the same pixels and K as the eager loaders, read on access."""
+
+    def test_same_frames_and_K_as_eager(self, tmp_path, seqs):
+        write_frames(tmp_path / "f", seqs[0].images)
+        eager = load_image_folder(tmp_path / "f", fov_deg=70, resize=(32, 64))
+        lazy = load_image_folder(tmp_path / "f", fov_deg=70, resize=(32, 64), lazy=True)
+        assert isinstance(lazy.images, FrameFiles) and lazy.images.shape == eager.images.shape == (5, 32, 64, 3)
+        np.testing.assert_array_equal(lazy.K, eager.K)
+        np.testing.assert_array_equal(np.asarray(lazy.images), eager.images)
+        part = lazy.images[1:5:2]
+        assert isinstance(part, FrameFiles) and len(part) == 2
+        np.testing.assert_array_equal(part[1], eager.images[3])
+        np.testing.assert_array_equal(lazy.images[-1], eager.images[-1])
+        np.testing.assert_array_equal(frame_differences(lazy.images), frame_differences(eager.images))
+
+    def test_prepared_folder_lazy(self, prepared):
+        (eager,), (lazy,) = load_prepared_folder(prepared, step=2), load_prepared_folder(prepared, step=2, lazy=True)
+        assert isinstance(lazy.images, FrameFiles) and lazy.frame_indices == eager.frame_indices == (0, 2, 4)
+        np.testing.assert_array_equal(np.asarray(lazy.images), eager.images)
+        a, b = SnippetDataset(lazy, augment=True, seed=3)[0], SnippetDataset(eager, augment=True, seed=3)[0]
+        assert torch.equal(a.img_tgt, b.img_tgt) and torch.equal(a.imgs_src, b.imgs_src) and torch.equal(a.K, b.K)
+
+    def test_a_frame_of_another_size_names_its_file(self, tmp_path, seqs):
+        write_frames(tmp_path / "f", seqs[0].images)
+        cv2.imwrite(str(tmp_path / "f" / "000003.png"), np.zeros((10, 12, 3), np.uint8))
+        files = load_image_folder(tmp_path / "f", lazy=True).images
+        files[2]  # the others read fine
+        with pytest.raises(ValueError, match="000003.png: frame size \\(10, 12\\) differs"):
+            files[3]
+        with pytest.raises(ValueError, match="paths: expected at least one frame file"):
+            FrameFiles([])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from scdepth_mini.data import VideoFrames, load_training_data, moving_runs, render_sequence
+from scdepth_mini.data import VideoFrames, load_prepared_folder, load_training_data, moving_runs, render_sequence
 from scdepth_mini.data.scenes import intrinsics
 from scdepth_mini.train import TrainConfig, load_checkpoint, train
 
@@ -71,6 +71,11 @@ class TestLoadTrainingData:
         np.testing.assert_allclose(data.train[0].K, intrinsics("corridor", *SIZE), atol=1e-9)
         np.testing.assert_allclose(data.train[1].K, intrinsics("room", *SIZE), atol=1e-9)
         assert "14 in 3 moving run(s)" in data.note and "cam.txt" in data.note and "1 run(s) from val.txt" in data.note
+        # frames stay on disk (FrameFiles) and read back as the eager loader's pixels
+        from scdepth_mini.data.folders import FrameFiles
+        assert all(isinstance(v.images, FrameFiles) for v in data.train + data.val)
+        (eager,) = load_prepared_folder(prepared, "val", resize=SIZE)
+        np.testing.assert_array_equal(np.asarray(data.val[0].images), eager.images)
 
     def test_step(self, prepared):
         data = load_training_data(prepared, SIZE, step=2)

@@ -8,8 +8,10 @@ accepts as it accepts a rendered :class:`~scdepth_mini.data.synthetic.Sequence`.
   (``root/<scene>/*.jpg|png`` + ``root/<scene>/cam.txt``, ``root/train.txt``, ``root/val.txt``).
 - :func:`load_image_folder`, :func:`load_video`: a plain folder of frames or a video file;
   K is given, or guessed from a horizontal field of view (and the note says so).
-- :func:`static_spans`, :func:`check_motion`: frames where the camera does not move teach
-  nothing (every depth explains a zero-motion pair), so find them before training.
+- :class:`FrameFiles` (``lazy=True``): frames read from their files when indexed, for data
+  sets larger than memory.
+- The motion checks (:func:`static_spans`, :func:`check_motion`, …) live in
+  :mod:`~scdepth_mini.data.motion` and are re-exported here.
 """
 from __future__ import annotations
 
@@ -23,20 +25,18 @@ import torch
 
 from scdepth_mini import geometry
 
+from .motion import (STATIC_THRESHOLD, STATIC_WIDTH, MotionReport, check_motion, describe,  # noqa: F401 (re-exported)
+                     frame_differences, static_spans)
+
 FRAME_SUFFIXES = (".jpg", ".jpeg", ".png")
 DEFAULT_FOV_DEG = 60.0
-# Mean absolute difference (0-255 grey levels) of consecutive frames downscaled to 64 px wide
-# below which the pair counts as static. Downscaling averages sensor and codec noise down to
-# ~0.1-0.3 levels; a rendered room pair moving at a path turning point still differs by ~1.
-STATIC_THRESHOLD = 0.5
-STATIC_WIDTH = 64
 
 
 @dataclass(frozen=True, eq=False)
 class VideoFrames:
     """Frames of one video with its intrinsics (no ground truth).
 
-    images (N,H,W,3) uint8 RGB; K (3,3) float64 pixels; name: a short label (the scene
+    images (N,H,W,3) uint8 RGB (an array, or a :class:`FrameFiles` read on access); K (3,3) float64 pixels; name: a short label (the scene
     folder or file stem); source: the path read; frame_indices: (N,) indices of the kept
     frames in the original video/folder order; intrinsics_note: how K was obtained.
     ``depths`` and ``T_w_c`` are None (SnippetDataset then yields no ground truth).
@@ -52,16 +52,6 @@ class VideoFrames:
 
     def __len__(self) -> int:
         return len(self.images)
-
-
-@dataclass(frozen=True)
-class MotionReport:
-    """What :func:`check_motion` found: num_frames; static_spans: (start, end) ranges, end
-    exclusive, of frames that barely differ from their predecessor; fraction_static: share
-    of the num_frames − 1 consecutive pairs that are static."""
-    num_frames: int
-    static_spans: tuple[tuple[int, int], ...]
-    fraction_static: float
 
 
 # --- intrinsics ----------------------------------------------------------------------------
@@ -97,17 +87,74 @@ def _intrinsics(shape, K, fov_deg) -> tuple[np.ndarray, str]:
     return fov_intrinsics(*shape, fov_deg), f"K from a {fov_deg:g}° horizontal field of view given by the caller"
 
 
+def _check_resize(resize) -> tuple[int, int]:
+    if len(resize) != 2 or min(resize) < 8:
+        raise ValueError(f"resize: expected (height, width) of at least 8 pixels, got {resize!r}")
+    return int(resize[0]), int(resize[1])
+
+
+def _resize_frame(img: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """One frame (H,W,3) to ``size`` = (H', W'): area average when shrinking, bilinear otherwise."""
+    (h, w), (nh, nw) = img.shape[:2], size
+    return cv2.resize(img, (nw, nh), interpolation=cv2.INTER_AREA if nh * nw < h * w else cv2.INTER_LINEAR)
+
+
+def _scaled_K(K: np.ndarray, src: tuple, dst: tuple) -> np.ndarray:
+    """K of frames (H,W) = ``src`` resized to ``dst``, with the realised ratios (clean profile)."""
+    return geometry.scale_intrinsics(torch.from_numpy(K), dst[1] / src[1], dst[0] / src[0], "clean").numpy()
+
+
 def _resize(images: np.ndarray, K: np.ndarray, resize) -> tuple[np.ndarray, np.ndarray]:
     """Scale frames (N,H,W,3) to ``resize`` = (H', W') and K with the realised ratios (clean profile)."""
     if resize is None:
         return images, K
-    if len(resize) != 2 or min(resize) < 8:
-        raise ValueError(f"resize: expected (height, width) of at least 8 pixels, got {resize!r}")
-    (h, w), (nh, nw) = images.shape[1:3], (int(resize[0]), int(resize[1]))
-    interp = cv2.INTER_AREA if nh * nw < h * w else cv2.INTER_LINEAR
-    images = np.stack([cv2.resize(img, (nw, nh), interpolation=interp) for img in images])
-    K = geometry.scale_intrinsics(torch.from_numpy(K), nw / w, nh / h, "clean").numpy()
-    return images, K
+    size = _check_resize(resize)
+    return np.stack([_resize_frame(img, size) for img in images]), _scaled_K(K, images.shape[1:3], size)
+
+
+class FrameFiles:
+    """Frames read from image files when indexed, never all held in memory (for data sets
+    larger than RAM): ``files[i]`` is frame i, (H,W,3) uint8 RGB, resized to ``size`` (H, W)
+    when given; ``files[a:b:k]`` is another FrameFiles; ``len``, ``shape`` (N,H,W,3) and
+    ``dtype`` as an array's; ``np.asarray(files)`` reads them all. A frame whose size differs
+    from the first one's is an error naming its file when it is read."""
+
+    dtype = np.dtype(np.uint8)
+
+    def __init__(self, paths, size=None, _first_shape=None):
+        self.paths = tuple(Path(p) for p in paths)
+        if not self.paths:
+            raise ValueError("paths: expected at least one frame file, got none")
+        self.size = None if size is None else _check_resize(size)
+        self.first_shape = _first_shape or _read_frame(self.paths[0]).shape  # the files' own (H, W, 3)
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    @property
+    def shape(self) -> tuple[int, int, int, int]:
+        return (len(self), *(self.size or self.first_shape[:2]), 3)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return FrameFiles(self.paths[i], self.size, self.first_shape)
+        img = _read_frame(self.paths[i])
+        if img.shape != self.first_shape:
+            raise ValueError(f"{self.paths[i]}: frame size {img.shape[:2]} differs from the first frame's "
+                             f"{self.first_shape[:2]}")
+        return img if self.size is None else _resize_frame(img, self.size)
+
+    def __array__(self, dtype=None, copy=None):
+        images = np.stack([self[i] for i in range(len(self))])
+        return images if dtype is None else images.astype(dtype)
+
+
+def _frames(paths: list, K: np.ndarray, resize, lazy: bool) -> tuple:
+    """(images, K) of the frame files ``paths``: an array, or a FrameFiles when ``lazy``."""
+    if not lazy:
+        return _resize(_stack([_read_frame(p) for p in paths], paths), K, resize)
+    files = FrameFiles(paths, resize)
+    return files, (K if resize is None else _scaled_K(K, files.first_shape[:2], files.size))
 
 
 # --- loaders -----------------------------------------------------------------------------
@@ -163,13 +210,14 @@ def _scene_names(root: Path, split: str) -> list[str]:
     return names
 
 
-def load_prepared_folder(root, split: str = "train", step: int = 1, resize=None) -> list[VideoFrames]:
+def load_prepared_folder(root, split: str = "train", step: int = 1, resize=None, lazy: bool = False) -> list[VideoFrames]:
     """Load the scenes of one split of an SC-Depth prepared folder.
 
     Layout: ``root/train.txt`` and ``root/val.txt`` list scene folder names one per line;
     ``root/<scene>/`` holds frames (*.jpg / *.png, in name order) and ``cam.txt`` (K, 3×3).
     Returns one :class:`VideoFrames` per listed scene (at least 3 frames each), every
-    ``step``-th frame, resized to ``resize`` = (H, W) scene by scene when given (K follows).
+    ``step``-th frame, resized to ``resize`` = (H, W) scene by scene when given (K follows);
+    ``lazy``: the images are :class:`FrameFiles`, read from disk when a frame is indexed.
     """
     _check_step(step)
     root = Path(root)
@@ -182,7 +230,7 @@ def load_prepared_folder(root, split: str = "train", step: int = 1, resize=None)
         if len(paths) < 3:
             raise ValueError(f"{folder}: a scene needs at least 3 frames for one snippet, found {len(paths)}")
         K = read_cam_txt(folder / "cam.txt")
-        images, K = _resize(_stack([_read_frame(p) for p in paths[::step]], paths[::step]), K, resize)
+        images, K = _frames(paths[::step], K, resize, lazy)
         videos.append(VideoFrames(images, K, name, str(folder), tuple(range(0, len(paths), step)),
                                   f"K from {folder / 'cam.txt'}"))
     return videos
@@ -193,19 +241,21 @@ def _check_step(step) -> None:
         raise ValueError(f"step: expected an int ≥ 1 (keep every step-th frame), got {step!r}")
 
 
-def load_image_folder(folder, K=None, fov_deg: float | None = None, step: int = 1, resize=None) -> VideoFrames:
+def load_image_folder(folder, K=None, fov_deg: float | None = None, step: int = 1, resize=None,
+                      lazy: bool = False) -> VideoFrames:
     """A folder of frames (*.jpg / *.png, in name order) as a video.
 
     Args: K (3,3) pixels at the files' resolution, or fov_deg (horizontal field of view),
         or neither (a 60° guess, stated in ``intrinsics_note``); step: keep every step-th
-        frame; resize: optional (H, W) for the returned frames (K follows exactly).
+        frame; resize: optional (H, W) for the returned frames (K follows exactly); lazy:
+        images as :class:`FrameFiles`, read from disk when a frame is indexed.
     """
     _check_step(step)
     folder = Path(folder)
     paths = _frame_paths(folder)[::step]
-    images = _stack([_read_frame(p) for p in paths], paths)
-    K, note = _intrinsics(images.shape[1:3], K, fov_deg)
-    images, K = _resize(images, K, resize)
+    first = FrameFiles(paths[:1]).first_shape
+    K, note = _intrinsics(first[:2], K, fov_deg)
+    images, K = _frames(paths, K, resize, lazy)
     return VideoFrames(images, K, folder.name, str(folder), tuple(range(0, len(paths) * step, step)), note)
 
 
@@ -247,59 +297,3 @@ def load_video(path, K=None, fov_deg: float | None = None, step: int = 1, max_fr
     K, note = _intrinsics(images.shape[1:3], K, fov_deg)
     images, K = _resize(images, K, resize)
     return VideoFrames(images, K, path.stem, str(path), tuple(kept), note)
-
-
-# --- motion checks -------------------------------------------------------------------------
-
-def frame_differences(images: np.ndarray, width: int = STATIC_WIDTH) -> np.ndarray:
-    """Mean abs difference (N−1,) in grey levels 0-255 between consecutive frames, each
-    converted to grey and downscaled (area average) to ``width`` pixels wide first."""
-    images = np.asarray(images)
-    if images.ndim != 4 or images.shape[-1] != 3 or images.dtype != np.uint8:
-        raise ValueError(f"images: expected (N,H,W,3) uint8, got {images.shape} {images.dtype}")
-    h, w = images.shape[1:3]
-    size = (min(width, w), max(1, round(h * min(width, w) / w)))
-    grey = np.stack([cv2.resize(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY), size, interpolation=cv2.INTER_AREA)
-                     for img in images]).astype(np.float32)
-    return np.abs(np.diff(grey, axis=0)).mean(axis=(1, 2))
-
-
-def static_spans(images: np.ndarray, threshold: float = STATIC_THRESHOLD) -> list[tuple[int, int]]:
-    """Runs of frames that barely differ from their predecessor, as (start, end), end exclusive.
-
-    Frame i (i ≥ 1) is static when ``frame_differences(images)[i-1] < threshold`` (grey
-    levels; default 0.5, see ``STATIC_THRESHOLD``). Same convention as render_sequence's
-    ``static_spans``: a camera that stops for frames 3..6 gives [(3, 7)].
-    """
-    static = np.concatenate([[0], frame_differences(images) < threshold, [0]]).astype(np.int8)
-    edges = np.diff(static)  # edges[i] = +1: a run starts at frame i+1; -1: it ends before i+1
-    return [(int(a) + 1, int(b) + 1) for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1))]
-
-
-def check_motion(video, threshold: float = STATIC_THRESHOLD) -> MotionReport:
-    """Report the static spans of ``video`` (anything with ``images`` (N,H,W,3) uint8).
-
-    Raises ValueError when every consecutive pair is static: a camera that does not move
-    gives no parallax, so no depth can be learned from the clip.
-    """
-    images = np.asarray(video.images)
-    name = getattr(video, "name", "video")
-    if len(images) < 2:
-        raise ValueError(f"{name}: expected at least 2 frames to check motion, got {len(images)}")
-    spans = static_spans(images, threshold)
-    num_static = sum(b - a for a, b in spans)
-    if num_static == len(images) - 1:
-        raise ValueError(f"{name}: the whole clip is static (no camera motion); depth cannot be learned from it")
-    return MotionReport(len(images), tuple(spans), num_static / (len(images) - 1))
-
-
-def describe(video, threshold: float = STATIC_THRESHOLD) -> str:
-    """A short summary of ``video`` (a VideoFrames or any object with images and K) for printing."""
-    images, K = np.asarray(video.images), np.asarray(video.K)
-    n, h, w = images.shape[:3]
-    spans = static_spans(images, threshold) if n > 1 else []
-    lines = [f"{getattr(video, 'name', 'video')}: {n} frames of {h}x{w} (H x W) from {getattr(video, 'source', '?')}",
-             f"  K: fx={K[0, 0]:.1f} fy={K[1, 1]:.1f} cx={K[0, 2]:.1f} cy={K[1, 2]:.1f}"
-             f" ({getattr(video, 'intrinsics_note', 'intrinsics given')})",
-             f"  static spans (end exclusive): {spans if spans else 'none'}"]
-    return "\n".join(lines)

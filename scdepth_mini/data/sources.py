@@ -8,9 +8,11 @@
   ``cam.txt`` inside it when there is one, else from a field of view;
 - a file: a video (:func:`load_video`).
 
-Every video is resized to the training size (K follows exactly), thinned to every
-``step``-th frame, and cut into its moving runs (:func:`moving_runs`): a static pair gives
-every depth the same photometric error, so snippets must not straddle a stop.
+Every video is thinned to every ``step``-th frame, resized to the training size (K follows
+exactly) and cut into its moving runs (:func:`moving_runs`): a static pair gives every depth
+the same photometric error, so snippets must not straddle a stop. Frames from image files
+stay on disk (:class:`~scdepth_mini.data.folders.FrameFiles`) and are read when a snippet
+needs them, so a data set larger than memory trains; a video file is decoded into memory.
 """
 from __future__ import annotations
 
@@ -56,16 +58,16 @@ def _read(path: Path, step: int, fov_deg, size) -> "tuple[str, list, list]":
         if fov_deg is not None:
             raise ValueError(f"data_fov: {path} is a prepared folder whose scenes carry their K in cam.txt; "
                              f"a field of view is only for frames without calibration, got {fov_deg!r}")
-        val = load_prepared_folder(path, "val", step, size) if (path / "val.txt").is_file() else []
-        return "prepared", load_prepared_folder(path, "train", step, size), val
+        val = load_prepared_folder(path, "val", step, size, lazy=True) if (path / "val.txt").is_file() else []
+        return "prepared", load_prepared_folder(path, "train", step, size, lazy=True), val
     if path.is_dir():
         cam = path / "cam.txt"
         if cam.is_file() and fov_deg is not None:
             raise ValueError(f"data_fov: {cam} gives the folder's K; a field of view is only for frames without "
                              f"calibration, got {fov_deg!r}")
         if not cam.is_file():
-            return "folder", [load_image_folder(path, fov_deg=fov_deg, step=step, resize=size)], []
-        video = load_image_folder(path, K=read_cam_txt(cam), step=step, resize=size)
+            return "folder", [load_image_folder(path, fov_deg=fov_deg, step=step, resize=size, lazy=True)], []
+        video = load_image_folder(path, K=read_cam_txt(cam), step=step, resize=size, lazy=True)
         return "folder", [replace(video, intrinsics_note=f"K from {cam}")], []
     if path.is_file():
         return "video", [load_video(path, fov_deg=fov_deg, step=step, resize=size)], []
