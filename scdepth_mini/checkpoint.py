@@ -12,7 +12,7 @@ from pathlib import Path
 import torch
 
 VERSION = 1
-RESUMABLE_CHANGES = {"steps", "val_every", "checkpoint_every", "device"}
+RESUMABLE_CHANGES = {"steps", "val_every", "checkpoint_every", "device", "workers"}
 
 
 def save(out_dir: Path, cfg, depth_net, pose_net, optimizer, step: int, history, validation,

@@ -23,7 +23,8 @@ from scdepth_mini.distributed import resolve_device
 from scdepth_mini.averaging import WeightAverage
 from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, normalize
 from scdepth_mini.data.scenes import MAX_DEPTH
-from scdepth_mini.data.snippets import SnippetDataset, batch_indices, collate
+from scdepth_mini.data.snippets import batch_indices  # noqa: F401 (re-exported: part of the training API)
+from scdepth_mini.data.snippets import SnippetDataset, collate, step_batches
 from scdepth_mini.data.sources import check_data_options, training_datasets
 from scdepth_mini.geometry import inverse_pose
 from scdepth_mini.inference import predict_depths
@@ -70,6 +71,7 @@ class TrainConfig:
     ema: float = 0.0                 # decay of a moving average of the weights (0: off, as the authors)
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
+    workers: int = 0                 # processes reading and augmenting snippets ahead (0: this one; same results)
     data: "str | None" = None        # your frames instead of ``scene``: a prepared folder, a frame folder or a video
     data_step: int = 1               # keep every data_step-th frame of ``data`` (30 fps → KITTI's 10: 3)
     data_fov: "float | None" = None  # horizontal field of view (degrees) when ``data`` has no cam.txt
@@ -104,6 +106,8 @@ class TrainConfig:
                     raise ValueError(f"TrainConfig.{name}: 'gt' needs ground-truth poses, which data={self.data!r} "
                                      "does not have (rectify: use 'orb')")
         check_data_options(self.data_step, self.data_fov)
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 0:
+            raise ValueError(f"TrainConfig.workers: expected an int ≥ 0 (0: load in this process), got {self.workers!r}")
 
     @classmethod
     def preset(cls, name: str, **overrides) -> "TrainConfig":
@@ -270,10 +274,10 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
     bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not (progress and world.is_main),
                desc="train")
     model.train()
-    for step in bar:
-        data.epoch = step // max(len(data) // cfg.batch_size, 1)
-        items = distributed.shard(batch_indices(len(data), cfg.batch_size, cfg.seed, step), world)
-        terms = train_step(model, collate([data[i] for i in items]), cfg, optimizer, device)
+    batches = step_batches(data, cfg.batch_size, cfg.seed, range(start, cfg.steps),
+                           lambda items: distributed.shard(items, world), cfg.workers)
+    for step, batch in zip(bar, batches):
+        terms = train_step(model, batch, cfg, optimizer, device)
         if average is not None:
             average.update(nets)
         history.append(distributed.mean_over_ranks(terms, world, device))

@@ -150,3 +150,32 @@ def test_resume_splits_a_one_group_optimizer_state():
     assert [g["lr"] for g in new.param_groups] == [1e-3, 5e-3]
     for p in list(a.parameters()) + list(b.parameters()):
         assert torch.equal(new.state[p]["exp_avg"], old.state[p]["exp_avg"]) and new.state[p]["step"] == 1
+
+
+def test_step_batches_are_the_steps_items_with_their_epochs_augmentation():
+    """step_batches(…, range(3, 7)) yields, for step s, the items batch_indices(…, s) drawn with
+    the augmentation of epoch s // (len // batch) (4 snippets, batch 2: epochs 1, 1, 2, 2), in
+    this process or in two worker processes alike."""
+    from scdepth_mini.data import render_sequence
+    from scdepth_mini.data.snippets import SnippetDataset, collate, step_batches
+    data = SnippetDataset(render_sequence("corridor", 6, 64, 96, seed=0), augment=True, seed=5)
+    expected = []
+    for s in range(3, 7):
+        data.epoch = s // 2
+        expected.append(collate([data[i] for i in batch_indices(4, 2, 5, s)]))
+    for workers in (0, 2):
+        got = list(step_batches(data, 2, 5, range(3, 7), workers=workers))
+        assert len(got) == 4
+        for a, b in zip(got, expected):
+            assert torch.equal(a.img_tgt, b.img_tgt) and torch.equal(a.imgs_src, b.imgs_src) and torch.equal(a.K, b.K)
+    with pytest.raises(ValueError, match="workers: expected an int ≥ 0"):
+        step_batches(data, 2, 5, range(2), workers=-1)
+
+
+def test_workers_train_the_same_weights():
+    a, b = train(tiny(steps=3), progress=False), train(tiny(steps=3, workers=2), progress=False)
+    for x, y in ((a.depth_net, b.depth_net), (a.pose_net, b.pose_net)):
+        wx, wy = weights(x), weights(y)
+        assert all(torch.equal(wx[k], wy[k]) for k in wx)
+    with pytest.raises(ValueError, match="TrainConfig.workers: expected an int ≥ 0"):
+        TrainConfig(workers=-2)

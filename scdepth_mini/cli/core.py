@@ -66,6 +66,8 @@ def _add_train(sub) -> None:
     p.add_argument("--encoder", choices=("tiny", "resnet18", "resnet50"))
     p.add_argument("--seed", type=non_negative_int)
     p.add_argument("--device", choices=("cpu", "cuda", "auto"))
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="processes reading and augmenting snippets ahead of each step (default 0; same results)")
     p.add_argument("--profile", choices=PROFILES, help="loss and augmentation profile")
     p.add_argument("--no-geometry", action="store_true", help="ablation: w_geometry = 0 (no L_G)")
     p.add_argument("--no-self-mask", action="store_true", help="ablation: no M_s")
@@ -157,7 +159,8 @@ def _train_config(args: argparse.Namespace):
                                   encoder=args.encoder, seed=args.seed, device=args.device,
                                   rectify=args.rectify, train_sequences=args.train_sequences,
                                   offset=args.offset, pose_source=args.pose_source, ema=args.ema,
-                                  data=args.data, data_step=args.data_step, data_fov=args.fov).items()
+                                  data=args.data, data_step=args.data_step, data_fov=args.fov,
+                                  workers=args.workers).items()
             if v is not None}
     if args.size:
         over["height"], over["width"] = args.size

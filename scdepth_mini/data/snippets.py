@@ -174,3 +174,31 @@ def batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:
     order = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 100_003 + epoch)).tolist()
     order = (order * math.ceil(batch_size / n)) if n < batch_size else order
     return order[k * batch_size:(k + 1) * batch_size]
+
+
+class _Keyed(torch.utils.data.Dataset):
+    """``data``'s items by (epoch, index): the epoch is set first, so a worker process draws
+    the augmentation the main process would have drawn."""
+
+    def __init__(self, data: SnippetDataset):
+        self.data = data
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def __getitem__(self, key) -> Snippet:
+        self.data.epoch, i = key
+        return self.data[i]
+
+
+def step_batches(data: SnippetDataset, batch_size: int, seed: int, steps: range, shard=None, workers: int = 0):
+    """Collated batches for the optimiser steps ``steps``, in order: step s holds the items
+    ``batch_indices(len(data), batch_size, seed, s)`` (``shard`` of them under DDP) with the
+    augmentation of epoch s // (len(data) // batch_size). With ``workers`` > 0, that many
+    processes read and augment them ahead of the training step (torch's DataLoader): the same
+    batches, bit for bit."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise ValueError(f"workers: expected an int ≥ 0 (0: load in this process), got {workers!r}")
+    per_epoch, shard = max(len(data) // batch_size, 1), shard or (lambda items: items)
+    keys = [[(s // per_epoch, i) for i in shard(batch_indices(len(data), batch_size, seed, s))] for s in steps]
+    return iter(torch.utils.data.DataLoader(_Keyed(data), batch_sampler=keys, collate_fn=collate, num_workers=workers))
