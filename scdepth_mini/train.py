@@ -107,7 +107,8 @@ class TrainConfig:
                                      "does not have (rectify: use 'orb')")
         check_data_options(self.data_step, self.data_fov)
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 0:
-            raise ValueError(f"TrainConfig.workers: expected an int ≥ 0 (0: load in this process), got {self.workers!r}")
+            raise ValueError(f"TrainConfig.workers: expected an int ≥ 0 (0: load in this process), "
+                             f"got {self.workers!r}")
 
     @classmethod
     def preset(cls, name: str, **overrides) -> "TrainConfig":

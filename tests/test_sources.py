@@ -181,7 +181,8 @@ def test_cli_train_on_data(tmp_path, clips, capsys):
     assert cfg.data == str(tmp_path / "frames") and cfg.data_step == 2 and cfg.data_fov == 75
     assert cli.main(["eval", "--checkpoint", str(tmp_path / "run" / "last.pt"), "--frames", "3"]) == 2
     assert "name a synthetic scene" in capsys.readouterr().err
-    assert cli.main(["viz", "train", "--checkpoint", str(tmp_path / "run" / "last.pt"), "--rrd", str(tmp_path / "r.rrd")]) == 2
+    viz = ["viz", "train", "--checkpoint", str(tmp_path / "run" / "last.pt"), "--rrd", str(tmp_path / "r.rrd")]
+    assert cli.main(viz) == 2
     assert "no ground truth to draw" in capsys.readouterr().err and not (tmp_path / "r.rrd").exists()
     assert cli.main(args[:-2] + ["--fov", "0"]) == 2
     assert "data_fov" in capsys.readouterr().err

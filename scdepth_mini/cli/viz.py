@@ -133,7 +133,8 @@ def _train(args) -> int:
         depth_net, _, cfg = load_checkpoint(args.checkpoint)
         if cfg.data is not None:
             raise ValueError(f"--checkpoint: trained on data={cfg.data!r}, which has no ground truth to draw beside "
-                             f"its depth; `scdepth-mini predict --checkpoint {args.checkpoint} --data ...` writes its depth maps")
+                             f"its depth; `scdepth-mini predict --checkpoint {args.checkpoint} --data ...` "
+                             "writes its depth maps")
         seq = render_sequence(cfg.scene, args.frames, cfg.height, cfg.width, args.seed, num_moving=cfg.num_moving)
         pred = predict_depths(depth_net, images_to_tensor(seq.images))[:, 0].numpy()
         pred, s = scaled_prediction(pred, seq.depths)

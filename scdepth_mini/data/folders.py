@@ -36,9 +36,10 @@ DEFAULT_FOV_DEG = 60.0
 class VideoFrames:
     """Frames of one video with its intrinsics (no ground truth).
 
-    images (N,H,W,3) uint8 RGB (an array, or a :class:`FrameFiles` read on access); K (3,3) float64 pixels; name: a short label (the scene
-    folder or file stem); source: the path read; frame_indices: (N,) indices of the kept
-    frames in the original video/folder order; intrinsics_note: how K was obtained.
+    images (N,H,W,3) uint8 RGB (an array, or a :class:`FrameFiles` read on access); K (3,3)
+    float64 pixels; name: a short label (the scene folder or file stem); source: the path
+    read; frame_indices: (N,) indices of the kept frames in the original video/folder order;
+    intrinsics_note: how K was obtained.
     ``depths`` and ``T_w_c`` are None (SnippetDataset then yields no ground truth).
     """
     images: np.ndarray
@@ -210,7 +211,8 @@ def _scene_names(root: Path, split: str) -> list[str]:
     return names
 
 
-def load_prepared_folder(root, split: str = "train", step: int = 1, resize=None, lazy: bool = False) -> list[VideoFrames]:
+def load_prepared_folder(root, split: str = "train", step: int = 1, resize=None,
+                         lazy: bool = False) -> list[VideoFrames]:
     """Load the scenes of one split of an SC-Depth prepared folder.
 
     Layout: ``root/train.txt`` and ``root/val.txt`` list scene folder names one per line;

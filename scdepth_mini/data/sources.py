@@ -81,7 +81,8 @@ def check_data_options(step, fov_deg) -> None:
         raise ValueError(f"data_step: expected an int ≥ 1 (keep every step-th frame), got {step!r}")
     if fov_deg is not None and (isinstance(fov_deg, bool) or not isinstance(fov_deg, (int, float))
                                 or not math.isfinite(fov_deg) or not 0 < fov_deg < 180):
-        raise ValueError(f"data_fov: expected a horizontal field of view in degrees in (0, 180) or None, got {fov_deg!r}")
+        raise ValueError(f"data_fov: expected a horizontal field of view in degrees in (0, 180) or None, "
+                         f"got {fov_deg!r}")
 
 
 def _check(size, step, fov_deg, min_frames) -> None:
