@@ -27,9 +27,9 @@ class Evaluation:
     ratios' median and std(ratio / median) (0 = perfectly scale-consistent depth);
     flat_abs_rel: the AbsRel a constant depth map scores under the same protocol (median
     scaling turns it into each frame's GT median) — a model that learned depth beats it."""
-    scene: str
+    scene: str               # the synthetic scene, or the folder of frames (evaluate_frames)
     frames: int
-    seed: int
+    seed: "int | None"       # the held-out sequence's seed (None for a folder)
     errors: dict
     scale_median: float
     scale_std: float
@@ -90,18 +90,49 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
                          f"to evaluate on; name a synthetic scene ({', '.join(SCENES)}) to test them there")
     scene = scene or cfg.scene
     seq = render_sequence(scene, frames, cfg.height, cfg.width, seed=seed, num_moving=cfg.num_moving)
-    images = images_to_tensor(seq.images)
-    pred = predict_depths(depth_net, images)
-    gt = torch.from_numpy(seq.depths)[:, None]
-    dataset = METRIC_DATASET[scene]
-    err = depth_errors(gt, pred, dataset=dataset, protocol="paper")
-    flat = depth_errors(gt, torch.ones_like(pred), dataset=dataset, protocol="paper")
-    sc = scale_consistency(gt, pred, dataset=dataset, protocol="paper")
-    rotations = inference_rotations(cfg, seq.images, seq.K)
     rel = None
     if getattr(cfg, "pose_source", "net") == "gt":  # PoseNet never trained: the poses the run warped with
         rel = np.concatenate([np.eye(4)[None], inverse_poses(seq.T_w_c[:-1]) @ seq.T_w_c[1:]])
         rel[:, :3, 3] /= gt_pose_unit(scene)
-    consistency = video_consistency(pred, pose_net, images, torch.from_numpy(seq.K), rotations=rotations, rel=rel)
-    return Evaluation(scene, frames, seed, {k: float(getattr(err, k)) for k in ERROR_NAMES},
+    return _evaluate(depth_net, pose_net, cfg, seq.images, seq.depths, seq.K, METRIC_DATASET[scene], rel,
+                     (scene, frames, seed))
+
+
+def evaluate_frames(depth_net, pose_net, cfg, data, gt, dataset: str = "kitti", step: int = 1) -> Evaluation:
+    """The same figures on your frames with ground truth: ``data`` a folder of frames (K from a
+    cam.txt in it, else a 60° guess; Table 5 uses it), ``gt`` a folder holding NAME.npy, the
+    depth in metres (0 = no measurement, any size), for every frame NAME.png / NAME.jpg kept
+    with ``step``; ``dataset`` "kitti" or "nyu" sets the crop and depth cap. Frames are resized
+    to the training size; the errors are computed at the GT's size (``depth_errors``)."""
+    from pathlib import Path
+    from scdepth_mini.data import load_image_folder
+    from scdepth_mini.data.folders import read_cam_txt
+    cam = Path(data) / "cam.txt"
+    video = load_image_folder(data, K=read_cam_txt(cam) if cam.is_file() else None, step=step,
+                              resize=(cfg.height, cfg.width), lazy=True)
+    depths = []
+    for frame in video.images.paths:
+        path = Path(gt) / f"{frame.stem}.npy"
+        if not path.is_file():
+            raise FileNotFoundError(f"gt: {path} missing (one NAME.npy of depth in metres per frame NAME of {data})")
+        depths.append(np.load(path).astype(np.float32))
+        if depths[-1].shape != depths[0].shape or depths[-1].ndim != 2:
+            raise ValueError(f"gt: {path} holds an array of shape {depths[-1].shape}; expected (H, W) like the first, "
+                             f"{depths[0].shape}")
+    return _evaluate(depth_net, pose_net, cfg, np.asarray(video.images), np.stack(depths), video.K, dataset, None,
+                     (str(data), len(depths), None))
+
+
+def _evaluate(depth_net, pose_net, cfg, images_u8, gt_depths, K, dataset, rel, where) -> Evaluation:
+    """Evaluation of the networks on frames (N,H,W,3) uint8 at the training size with GT depth
+    (N,Hg,Wg) metres and K (3,3); ``where`` = (scene or folder, frames, seed or None)."""
+    images = images_to_tensor(images_u8)
+    pred = predict_depths(depth_net, images)
+    gt = torch.from_numpy(gt_depths)[:, None]
+    err = depth_errors(gt, pred, dataset=dataset, protocol="paper")
+    flat = depth_errors(gt, torch.ones_like(pred), dataset=dataset, protocol="paper")
+    sc = scale_consistency(gt, pred, dataset=dataset, protocol="paper")
+    rotations = inference_rotations(cfg, images_u8, K)
+    consistency = video_consistency(pred, pose_net, images, torch.from_numpy(K), rotations=rotations, rel=rel)
+    return Evaluation(*where, {k: float(getattr(err, k)) for k in ERROR_NAMES},
                       float(sc.median), float(sc.std_normalised), consistency, float(flat.abs_rel))

@@ -211,3 +211,37 @@ def test_cli_predict_writes_depth_maps(tmp_path, clips, capsys):
     assert cli.main(["predict", "--checkpoint", str(ckpt), "--data", str(tmp_path / "none.mp4"),
                      "--out", str(tmp_path / "x")]) == 2
     assert "none.mp4: video file not found" in capsys.readouterr().err
+
+
+def test_eval_on_your_frames_with_ground_truth(tmp_path, clips, capsys):
+    """scdepth-mini eval --data --gt: the shipped corridor model on 96x144 corridor frames
+    with their rendered depth as NAME.npy; AbsRel equals depth_errors of predict_depths on the
+    frames resized to 64x224 against that depth (paper protocol, KITTI crop and cap)."""
+    import json
+    from scdepth_mini import cli
+    from scdepth_mini.data import images_to_tensor, load_image_folder
+    from scdepth_mini.demo_model import shipped_checkpoint
+    from scdepth_mini.inference import predict_depths
+    from scdepth_mini.metrics import depth_errors
+    seq = clips[0]
+    write_frames(tmp_path / "frames", seq.images)
+    (tmp_path / "gt").mkdir()
+    for i, d in enumerate(seq.depths):
+        np.save(tmp_path / "gt" / f"{i:06d}.npy", d)
+    ckpt = shipped_checkpoint("corridor", "full")
+    args = ["eval", "--checkpoint", str(ckpt), "--data", str(tmp_path / "frames"), "--gt", str(tmp_path / "gt"),
+            "--json", str(tmp_path / "ev.json")]
+    assert cli.main(args) == 0
+    assert f"7 frames (against {tmp_path / 'gt'})" in capsys.readouterr().out
+    depth_net, _, _ = load_checkpoint(ckpt)
+    frames = load_image_folder(tmp_path / "frames", resize=(64, 224)).images
+    expected = depth_errors(torch.from_numpy(seq.depths)[:, None], predict_depths(depth_net, images_to_tensor(frames)),
+                            "kitti", "paper")
+    figures = json.loads((tmp_path / "ev.json").read_text())
+    assert figures["abs_rel"] == pytest.approx(expected.abs_rel, rel=1e-9) and figures["frames"] == 7
+    assert 0 <= figures["fitness"] <= 1 and figures["seed"] is None
+    (tmp_path / "gt" / "000003.npy").unlink()
+    assert cli.main(args) == 2
+    assert "gt: " in (err := capsys.readouterr().err) and "000003.npy missing" in err
+    assert cli.main(args[:5]) == 2  # --data without --gt
+    assert "give both" in capsys.readouterr().err

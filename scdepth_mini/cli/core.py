@@ -92,9 +92,14 @@ def _add_eval(sub) -> None:
     p = sub.add_parser("eval", help="depth errors and scale consistency of a checkpoint")
     p.add_argument("--checkpoint", required=True)
     p.add_argument("--scene", choices=SCENES,
-                   help="default: the checkpoint's training scene (required for one trained on --data)")
+                   help="default: the checkpoint's training scene (one trained on --data needs --scene, "
+                        "or --data and --gt)")
     p.add_argument("--frames", type=int, default=40)
     p.add_argument("--seed", type=non_negative_int, default=1000, help="held-out sequence seed (default 1000)")
+    p.add_argument("--data", metavar="DIR", help="your frames instead of a synthetic scene (needs --gt)")
+    p.add_argument("--gt", metavar="DIR", help="NAME.npy depth in metres (0 = none) for every frame NAME in --data")
+    p.add_argument("--dataset", choices=("kitti", "nyu"), default="kitti",
+                   help="crop and depth cap for --data (default kitti: Garg crop, 80 m)")
     p.add_argument("--json", default=None, help="write the figures here too")
     p.set_defaults(func=_eval)
 
@@ -199,13 +204,21 @@ def _train(args: argparse.Namespace) -> int:
 
 def _eval(args: argparse.Namespace) -> int:
     import json
-    from scdepth_mini.evaluate import evaluate_checkpoint
+    from scdepth_mini.evaluate import evaluate_checkpoint, evaluate_frames
+    from scdepth_mini.train import load_checkpoint
     try:
-        ev = evaluate_checkpoint(args.checkpoint, args.scene, args.frames, args.seed)
+        if (args.data is None) != (args.gt is None) or (args.data is not None and args.scene is not None):
+            raise ValueError("--data and --gt: give both (your frames and their depth) or neither (a synthetic "
+                             "scene, --scene)")
+        if args.data is None:
+            ev = evaluate_checkpoint(args.checkpoint, args.scene, args.frames, args.seed)
+        else:
+            ev = evaluate_frames(*load_checkpoint(args.checkpoint), args.data, args.gt, args.dataset)
     except (ValueError, FileNotFoundError) as e:
         print(f"scdepth-mini eval: error: {e}", file=sys.stderr)
         return 2
-    print(f"{ev.scene}, {ev.frames} frames (seed {ev.seed}), paper protocol, median scaling")
+    where = f"seed {ev.seed}" if ev.seed is not None else f"against {args.gt}"
+    print(f"{ev.scene}, {ev.frames} frames ({where}), paper protocol, median scaling")
     for k, v in ev.to_dict().items():
         if isinstance(v, float):
             print(f"  {k:<13}{v:8.4f}")
