@@ -156,11 +156,43 @@ def run_scene(scene: str = "corridor", depth: str = "gt", init: str = "motion", 
                     net.T_w_c if net else None, depths, tuple(notes), config)
 
 
+def run_frames(video, checkpoint, depth: str = "model", init: str = "posenet", *, n_features: int = 2000,
+               config: "TrackerConfig | None" = None, progress: bool = False) -> SceneRun:
+    """Track your own frames, e.g. a :class:`~scdepth_mini.data.VideoFrames` (``images``
+    (N,H,W,3) uint8, ``K`` (3,3) at their size, ``name``): depth="model" is the paper's
+    pseudo-RGBD SLAM on a self-captured video (the checkpoint's DepthNet depth, PoseNet's
+    relative pose as the prior for init="posenet"), depth="none" the monocular baseline.
+    Without ground truth the metrics hold the tracked fraction only; the trajectory has the
+    network's (or the first pair's) scale."""
+    if depth not in ("model", "none"):
+        raise ValueError(f"depth: expected 'model' or 'none' for frames without ground truth, got {depth!r}")
+    if init not in INITS:
+        raise ValueError(f"init: expected one of {INITS}, got {init!r}")
+    images, K = np.asarray(video.images), np.asarray(video.K, dtype=np.float64)
+    net = _networks(checkpoint, images, K) if depth == "model" or init == "posenet" else None
+    if depth == "none":
+        result, config, notes = run_mono_vo(images, K, n_features=n_features, progress=progress), None, \
+            ("monocular baseline: scale 1 from the first pair",)
+    else:
+        config = config if config is not None else tracker_config("model")
+        guesses = net.rel_poses.copy() if init == "posenet" else None
+        result = run_slam(images, net.depths, K, guesses, n_features=n_features, config=config, progress=progress)
+        notes = ("no ground truth: the trajectory is in the depth network's unit",)
+    tracked = float(np.isfinite(result.T_w_c).all(axis=(1, 2)).mean())
+    return SceneRun(getattr(video, "name", "frames"), depth, init, video, result, {"tracked_fraction": tracked},
+                    net.T_w_c if net else None, None if net is None else net.depths, notes, config)
+
+
 def _networks_for(scene: str, seq, checkpoint) -> NetworkVideo:
     from scdepth_mini.demo_model import shipped_checkpoint
-    depth_net, pose_net, cfg = load_checkpoint(checkpoint or shipped_checkpoint(scene))
-    return network_video(depth_net, pose_net, seq.images, (cfg.height, cfg.width),
-                         rotations=inference_rotations(cfg, seq.images, seq.K), K=seq.K)
+    return _networks(checkpoint or shipped_checkpoint(scene), seq.images, seq.K)
+
+
+def _networks(checkpoint, images: np.ndarray, K: np.ndarray) -> NetworkVideo:
+    """The checkpoint's depth and PoseNet poses of ``images`` (N,H,W,3) uint8 with K (3,3)."""
+    depth_net, pose_net, cfg = load_checkpoint(checkpoint)
+    return network_video(depth_net, pose_net, images, (cfg.height, cfg.width),
+                         rotations=inference_rotations(cfg, images, K), K=K)
 
 
 def _gt_over_pred(gt: np.ndarray, pred: np.ndarray) -> float:
@@ -170,7 +202,7 @@ def _gt_over_pred(gt: np.ndarray, pred: np.ndarray) -> float:
 
 def write_run(run: SceneRun, out_dir) -> dict:
     """Write a run to ``out_dir``: est/gt trajectories in TUM and KITTI formats (estimate: the
-    tracked frames only; TUM timestamps = frame numbers), metrics.json, frames.json,
+    tracked frames only; TUM timestamps = frame numbers; no gt files for frames without it), metrics.json, frames.json,
     map_points.npy, keyframes.json, trajectory.png (top view) and tracking.png (tracked
     keypoints per frame, the paper's Fig. 9 in miniature). Returns {name: path}."""
     import dataclasses
@@ -182,39 +214,41 @@ def write_run(run: SceneRun, out_dir) -> dict:
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    res, gt = run.result, np.linalg.inv(run.seq.T_w_c[0]) @ run.seq.T_w_c
+    res, T_w_c = run.result, getattr(run.seq, "T_w_c", None)  # frames of your own have no ground truth
+    gt = None if T_w_c is None else np.linalg.inv(T_w_c[0]) @ T_w_c
     ok = np.flatnonzero(np.isfinite(res.T_w_c).all(axis=(1, 2)))
     paths = {n: out / n for n in ("est_tum.txt", "est_kitti.txt", "gt_tum.txt", "gt_kitti.txt", "metrics.json",
                                   "frames.json", "map_points.npy", "keyframes.json", "trajectory.png", "tracking.png")}
     if len(ok):
         write_trajectory(paths["est_tum.txt"], res.T_w_c[ok], "tum", timestamps=ok.astype(float))
         write_trajectory(paths["est_kitti.txt"], res.T_w_c[ok], "kitti")
-    write_trajectory(paths["gt_tum.txt"], gt, "tum")
-    write_trajectory(paths["gt_kitti.txt"], gt, "kitti")
-    frames = _frame_rows(res)
-    meta = dict(scene=run.scene, depth=run.depth, init=run.init, frames=len(gt), tracked_frames=ok.tolist()
-                if len(ok) < len(gt) else "all", notes=list(run.notes), **run.metrics)
+    if gt is not None:
+        write_trajectory(paths["gt_tum.txt"], gt, "tum")
+        write_trajectory(paths["gt_kitti.txt"], gt, "kitti")
+    frames, n = _frame_rows(res), len(res.T_w_c)
+    meta = dict(scene=run.scene, depth=run.depth, init=run.init, frames=n, tracked_frames=ok.tolist()
+                if len(ok) < n else "all", notes=list(run.notes), **run.metrics)
     if run.config is not None:
         meta["tracker"] = dataclasses.asdict(run.config)
     paths["metrics.json"].write_text(json.dumps(meta, indent=1))
     paths["frames.json"].write_text(json.dumps(frames))
     np.save(paths["map_points.npy"], getattr(res, "map_points", np.zeros((0, 3))))
     paths["keyframes.json"].write_text(json.dumps([int(k) for k in getattr(res, "keyframes", ())]))
-    save_figure(trajectory_top_view(gt, _for_plot(run, gt, res.T_w_c, ok), labels=("GT", _label(run))),
+    save_figure(trajectory_top_view(gt, _for_plot(run, gt, res.T_w_c, ok), labels=("GT", _label(run, gt is not None))),
                 paths["trajectory.png"])
     save_figure(tracked_keypoints(frames), paths["tracking.png"])
     return {k: v for k, v in paths.items() if v.exists()}
 
 
-def _label(run: SceneRun) -> str:
+def _label(run: SceneRun, aligned: bool = True) -> str:
     name = "monocular VO" if run.depth == "none" else f"{run.depth} depth, {run.init} prior"
-    return name if run.depth == "gt" else name + " (Sim(3)-aligned)"
+    return name if run.depth == "gt" or not aligned else name + " (Sim(3)-aligned)"
 
 
 def _for_plot(run: SceneRun, gt: np.ndarray, est: np.ndarray, ok: np.ndarray) -> "np.ndarray | None":
     """The tracked poses to draw: as they are with GT depth (metres, frame 0 = world); with
     network or no depth their scale is arbitrary, so they are Sim(3)-aligned onto GT first."""
-    if len(ok) < 3:
+    if len(ok) < 3 or gt is None:
         return est[ok] if len(ok) else None
     if run.depth == "gt":
         return est[ok]

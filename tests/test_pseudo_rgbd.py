@@ -112,3 +112,29 @@ def test_tracker_config_filters_depth_edges_and_runs_local_ba_for_network_depth_
 def test_cli_slam_bad_frames(capsys):
     assert cli.main(["slam", "--frames", "2", "--out", "/tmp/never"]) == 2
     assert "--frames: expected at least 3" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("depth", ["model", "none"])
+def test_cli_slam_on_your_frames_equals_the_rendered_run(tmp_path, depth, capsys):
+    """`slam --data FOLDER` on a rendered video's frames written as PNG with its K in cam.txt
+    tracks exactly as run_scene does on the video itself (the same images, K, networks and
+    tracker), and writes the run without ground-truth files."""
+    import cv2
+    seq = render_sequence("corridor", 12, 128, 416, seed=1000)
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for i, img in enumerate(seq.images):
+        cv2.imwrite(str(folder / f"{i:06d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    (folder / "cam.txt").write_text("\n".join(" ".join(f"{v:.17g}" for v in row) for row in seq.K))
+    out = tmp_path / "run"
+    assert cli.main(["slam", "--data", str(folder), "--depth", depth, "--init", "posenet", "--out", str(out)]) == 0
+    assert "zero-shot" in capsys.readouterr().out  # no --checkpoint: the shipped corridor_full
+    reference = run_scene("corridor", depth, "posenet", seq=seq, config=tracker_config(depth))
+    est = read_trajectory(out / "est_tum.txt", "tum").T_w_c
+    ok = np.isfinite(reference.result.T_w_c).all(axis=(1, 2))
+    np.testing.assert_allclose(est, reference.result.T_w_c[ok], atol=1e-6)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["tracked_fraction"] == reference.metrics["tracked_fraction"] and "ate_se3_m" not in metrics
+    assert not (out / "gt_tum.txt").exists() and (out / "trajectory.png").stat().st_size > 0
+    assert cli.main(["slam", "--data", str(folder), "--depth", "gt", "--out", str(out)]) == 2
+    assert "no ground-truth depth" in capsys.readouterr().err

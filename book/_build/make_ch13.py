@@ -288,7 +288,9 @@ md("""
 * `TrainConfig(data=path)` (`scdepth-mini train --data`) trains on a video, a folder of frames
   or a prepared folder, cut into its moving runs (`moving_runs`, `load_training_data`).
   `scdepth-mini predict --checkpoint C --data clip.mp4 --out DIR` then writes the depth of
-  every frame (`.npy`, and a colour `.png` to look at).
+  every frame (`.npy`, and a colour `.png` to look at). `scdepth-mini slam --data clip.mp4 --checkpoint C --init posenet
+  --out DIR` runs chapter 11's pseudo-RGBD SLAM on it (`pseudo_rgbd.run_frames`), and
+  `scdepth-mini eval --data frames/ --gt depth/` scores it where you do have depth.
 * Zero-shot from one scene to another works only as far as the scenes look alike — compare
   with an in-domain model before concluding anything.
 
