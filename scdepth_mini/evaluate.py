@@ -105,11 +105,10 @@ def evaluate_frames(depth_net, pose_net, cfg, data, gt, dataset: str = "kitti", 
     with ``step``; ``dataset`` "kitti" or "nyu" sets the crop and depth cap. Frames are resized
     to the training size; the errors are computed at the GT's size (``depth_errors``)."""
     from pathlib import Path
-    from scdepth_mini.data import load_image_folder
-    from scdepth_mini.data.folders import read_cam_txt
-    cam = Path(data) / "cam.txt"
-    video = load_image_folder(data, K=read_cam_txt(cam) if cam.is_file() else None, step=step,
-                              resize=(cfg.height, cfg.width), lazy=True)
+    from scdepth_mini.data import load_frames
+    if not Path(data).is_dir():
+        raise ValueError(f"data: expected a folder of frames (their depth files are matched by name), got {data}")
+    video = load_frames(data, step, (cfg.height, cfg.width), lazy=True)
     depths = []
     for frame in video.images.paths:
         path = Path(gt) / f"{frame.stem}.npy"

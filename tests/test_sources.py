@@ -210,7 +210,7 @@ def test_cli_predict_writes_depth_maps(tmp_path, clips, capsys):
         assert cv2.imread(str(tmp_path / "out" / "vis" / f"{i:06d}.png")).shape == (64, 224, 3)
     assert cli.main(["predict", "--checkpoint", str(ckpt), "--data", str(tmp_path / "none.mp4"),
                      "--out", str(tmp_path / "x")]) == 2
-    assert "none.mp4: video file not found" in capsys.readouterr().err
+    assert "none.mp4 not found (expected a folder of frames or a video file)" in capsys.readouterr().err
 
 
 def test_eval_on_your_frames_with_ground_truth(tmp_path, clips, capsys):

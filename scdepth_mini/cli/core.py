@@ -121,13 +121,12 @@ def _add_predict(sub) -> None:
 def _predict(args: argparse.Namespace) -> int:
     from pathlib import Path
     import numpy as np
-    from scdepth_mini.data import images_to_tensor, load_image_folder, load_video
+    from scdepth_mini.data import images_to_tensor, load_frames
     from scdepth_mini.inference import predict_depths
     from scdepth_mini.train import load_checkpoint
     try:
         depth_net, _, cfg = load_checkpoint(args.checkpoint)
-        load = load_image_folder if Path(args.data).is_dir() else load_video
-        video = load(args.data, step=args.data_step, resize=(cfg.height, cfg.width))
+        video = load_frames(args.data, args.data_step, (cfg.height, cfg.width))
     except (ValueError, FileNotFoundError) as e:
         print(f"scdepth-mini predict: error: {e}", file=sys.stderr)
         return 2

@@ -63,19 +63,12 @@ def _edge_ratio(text: str) -> float:
 
 def _frames_run(args, depth: str, cfg):
     """run_frames on --data (a video file or a folder of frames), resized to --size if given."""
-    from pathlib import Path
-    from scdepth_mini.data import load_image_folder, load_video
-    from scdepth_mini.data.folders import read_cam_txt
+    from scdepth_mini.data import load_frames
     from scdepth_mini.demo_model import shipped_checkpoint
     from scdepth_mini.pseudo_rgbd import run_frames
     if depth == "gt":
         raise ValueError("--depth gt: your frames have no ground-truth depth; use --depth model or none")
-    path, cam = Path(args.data), Path(args.data) / "cam.txt"
-    if cam.is_file():
-        video = load_image_folder(path, K=read_cam_txt(cam), step=args.data_step, resize=args.size)
-    else:
-        load = load_image_folder if path.is_dir() else load_video
-        video = load(path, fov_deg=args.fov, step=args.data_step, resize=args.size)
+    video = load_frames(args.data, args.data_step, args.size, args.fov)
     print(f"{video.name}: {len(video)} frames of {video.images.shape[1]}x{video.images.shape[2]}; "
           f"{video.intrinsics_note}")
     if args.checkpoint is None and (depth == "model" or args.init == "posenet"):

@@ -52,6 +52,26 @@ def moving_runs(video: VideoFrames, threshold: float = STATIC_THRESHOLD, min_fra
             for a, b in zip(cuts[::2], cuts[1::2]) if b - a >= min_frames]
 
 
+def load_frames(path, step: int = 1, resize=None, fov_deg: "float | None" = None, lazy: bool = False) -> VideoFrames:
+    """One video from a path: a folder of frames (K from a ``cam.txt`` inside it when there is
+    one, else from ``fov_deg``, else a stated 60° guess; ``lazy``: frames read on access,
+    :class:`~scdepth_mini.data.folders.FrameFiles`) or a video file; every ``step``-th frame,
+    resized to ``resize`` (H, W) with K following."""
+    path = Path(path)
+    if path.is_dir():
+        cam = path / "cam.txt"
+        if not cam.is_file():
+            return load_image_folder(path, fov_deg=fov_deg, step=step, resize=resize, lazy=lazy)
+        if fov_deg is not None:
+            raise ValueError(f"data_fov: {cam} gives the folder's K; a field of view is only for frames without "
+                             f"calibration, got {fov_deg!r}")
+        video = load_image_folder(path, K=read_cam_txt(cam), step=step, resize=resize, lazy=lazy)
+        return replace(video, intrinsics_note=f"K from {cam}")
+    if path.is_file():
+        return load_video(path, fov_deg=fov_deg, step=step, resize=resize)
+    raise FileNotFoundError(f"data: {path} not found (expected a folder of frames or a video file)")
+
+
 def _read(path: Path, step: int, fov_deg, size) -> "tuple[str, list, list]":
     """(kind, train videos, val videos) at ``size``, every ``step``-th frame, before the cut."""
     if path.is_dir() and (path / "train.txt").is_file():
@@ -60,19 +80,10 @@ def _read(path: Path, step: int, fov_deg, size) -> "tuple[str, list, list]":
                              f"a field of view is only for frames without calibration, got {fov_deg!r}")
         val = load_prepared_folder(path, "val", step, size, lazy=True) if (path / "val.txt").is_file() else []
         return "prepared", load_prepared_folder(path, "train", step, size, lazy=True), val
-    if path.is_dir():
-        cam = path / "cam.txt"
-        if cam.is_file() and fov_deg is not None:
-            raise ValueError(f"data_fov: {cam} gives the folder's K; a field of view is only for frames without "
-                             f"calibration, got {fov_deg!r}")
-        if not cam.is_file():
-            return "folder", [load_image_folder(path, fov_deg=fov_deg, step=step, resize=size, lazy=True)], []
-        video = load_image_folder(path, K=read_cam_txt(cam), step=step, resize=size, lazy=True)
-        return "folder", [replace(video, intrinsics_note=f"K from {cam}")], []
-    if path.is_file():
-        return "video", [load_video(path, fov_deg=fov_deg, step=step, resize=size)], []
-    raise FileNotFoundError(f"data: {path} not found (expected a prepared folder with train.txt, a folder of "
-                            f"frames or a video file)")
+    if not path.exists():
+        raise FileNotFoundError(f"data: {path} not found (expected a prepared folder with train.txt, a folder of "
+                                f"frames or a video file)")
+    return ("folder" if path.is_dir() else "video"), [load_frames(path, step, size, fov_deg, lazy=True)], []
 
 
 def check_data_options(step, fov_deg) -> None:
