@@ -189,11 +189,15 @@ def test_cli_train_on_data(tmp_path, clips, capsys):
 
 
 
-def test_cli_predict_writes_depth_maps(tmp_path, clips, capsys):
+@pytest.mark.parametrize("chunk", [64, 3])
+def test_cli_predict_writes_depth_maps(tmp_path, clips, capsys, monkeypatch, chunk):
     """The shipped corridor checkpoint on a folder of 96x144 frames (every 2nd): the .npy files
     are its prediction on the frames resized to 64x224 (predict_depths on load_image_folder's
-    output), named by the original frame index; the PNGs are colour images of that size."""
+    output), named by the original frame index, whether the 4 frames go through in one chunk
+    or in chunks of 3 and 1; the PNGs are colour images of that size."""
     from scdepth_mini import cli
+    from scdepth_mini.cli import core
+    monkeypatch.setattr(core, "PREDICT_CHUNK", chunk)
     from scdepth_mini.data import images_to_tensor, load_image_folder
     from scdepth_mini.demo_model import shipped_checkpoint
     from scdepth_mini.inference import predict_depths
@@ -206,7 +210,7 @@ def test_cli_predict_writes_depth_maps(tmp_path, clips, capsys):
     video = load_image_folder(tmp_path / "frames", step=2, resize=(64, 224))
     expected = predict_depths(depth_net, images_to_tensor(video.images))[:, 0].numpy()
     for k, i in enumerate((0, 2, 4, 6)):
-        np.testing.assert_array_equal(np.load(tmp_path / "out" / "depth" / f"{i:06d}.npy"), expected[k])
+        np.testing.assert_allclose(np.load(tmp_path / "out" / "depth" / f"{i:06d}.npy"), expected[k], rtol=1e-5)
         assert cv2.imread(str(tmp_path / "out" / "vis" / f"{i:06d}.png")).shape == (64, 224, 3)
     assert cli.main(["predict", "--checkpoint", str(ckpt), "--data", str(tmp_path / "none.mp4"),
                      "--out", str(tmp_path / "x")]) == 2

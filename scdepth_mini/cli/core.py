@@ -110,7 +110,8 @@ def _add_predict(sub) -> None:
                                    "to the checkpoint's size, and write per frame depth/NNNNNN.npy (float32 "
                                    "H x W, the network's unit: consistent along a video, not metres) and "
                                    "vis/NNNNNN.png (inverse depth, magma colours, one range for the whole "
-                                   "video), named by the frame's index in the original; frames.json says which.")
+                                   "video), named by the frame's index in the original; frames.json says which. "
+                                   "Frames are read and written 64 at a time.")
     p.add_argument("--checkpoint", required=True)
     p.add_argument("--data", required=True, metavar="PATH", help="a video file or a folder of frames")
     p.add_argument("--data-step", type=int, default=1, metavar="N", help="every N-th frame (default 1)")
@@ -118,7 +119,11 @@ def _add_predict(sub) -> None:
     p.set_defaults(func=_predict)
 
 
+PREDICT_CHUNK = 64  # frames per pass through DepthNet and to disk (a long clip is never held whole)
+
+
 def _predict(args: argparse.Namespace) -> int:
+    import json
     from pathlib import Path
     import numpy as np
     from scdepth_mini.data import images_to_tensor, load_frames
@@ -126,34 +131,43 @@ def _predict(args: argparse.Namespace) -> int:
     from scdepth_mini.train import load_checkpoint
     try:
         depth_net, _, cfg = load_checkpoint(args.checkpoint)
-        video = load_frames(args.data, args.data_step, (cfg.height, cfg.width))
+        video = load_frames(args.data, args.data_step, (cfg.height, cfg.width), lazy=True)
     except (ValueError, FileNotFoundError) as e:
         print(f"scdepth-mini predict: error: {e}", file=sys.stderr)
         return 2
-    depths = predict_depths(depth_net, images_to_tensor(video.images))[:, 0].numpy()
-    _write_depths(Path(args.out), depths, video.frame_indices, {"checkpoint": str(args.checkpoint),
-                                                               "data": str(args.data), "step": args.data_step})
-    print(f"{len(depths)} frames of {video.name} at {cfg.height}x{cfg.width}: depth/ and vis/ in {args.out} "
-          f"(median depth {float(np.median(depths)):.3f} in the network's unit)")
+    n, out = len(video.images), Path(args.out)
+
+    def depths(indices):
+        return predict_depths(depth_net, images_to_tensor(np.stack([video.images[i] for i in indices])))[:, 0].numpy()
+
+    # one colour range for the whole clip, from up to PREDICT_CHUNK evenly spaced frames
+    lo, hi = np.percentile(1.0 / depths(np.unique(np.linspace(0, n - 1, min(n, PREDICT_CHUNK)).round().astype(int))),
+                           [1, 99])
+    medians = []
+    for first in range(0, n, PREDICT_CHUNK):
+        chunk = range(first, min(first + PREDICT_CHUNK, n))
+        d = depths(chunk)
+        _write_depths(out, d, [video.frame_indices[i] for i in chunk], lo, hi)
+        medians.append(float(np.median(d)))
+    (out / "frames.json").write_text(json.dumps({"checkpoint": str(args.checkpoint), "data": str(args.data),
+                                                 "step": args.data_step, "height": cfg.height, "width": cfg.width,
+                                                 "frame_indices": [int(i) for i in video.frame_indices]}))
+    print(f"{n} frames of {video.name} at {cfg.height}x{cfg.width}: depth/ and vis/ in {args.out} "
+          f"(median depth {float(np.median(medians)):.3f} in the network's unit)")
     return 0
 
 
-def _write_depths(out, depths, frame_indices, record: dict) -> None:
-    """depth/NNNNNN.npy and vis/NNNNNN.png for depths (N,H,W); the colours span the 1st to 99th
-    percentile of the video's inverse depth (near = bright); frames.json lists the indices."""
-    import json
+def _write_depths(out, depths, frame_indices, lo: float, hi: float) -> None:
+    """depth/NNNNNN.npy and vis/NNNNNN.png for depths (N,H,W); the colours map inverse depth
+    ``lo`` … ``hi`` to dark … bright (magma)."""
     import cv2
     import numpy as np
     (out / "depth").mkdir(parents=True, exist_ok=True)
     (out / "vis").mkdir(exist_ok=True)
-    disp = 1.0 / depths
-    lo, hi = np.percentile(disp, [1, 99])
-    for d, q, i in zip(depths, disp, frame_indices):
+    for d, i in zip(depths, frame_indices):
         np.save(out / "depth" / f"{i:06d}.npy", d.astype(np.float32))
-        grey = np.clip((q - lo) / max(hi - lo, 1e-12) * 255, 0, 255).astype(np.uint8)
+        grey = np.clip((1.0 / d - lo) / max(hi - lo, 1e-12) * 255, 0, 255).astype(np.uint8)
         cv2.imwrite(str(out / "vis" / f"{i:06d}.png"), cv2.applyColorMap(grey, cv2.COLORMAP_MAGMA))
-    (out / "frames.json").write_text(json.dumps({**record, "frame_indices": [int(i) for i in frame_indices],
-                                                 "height": int(depths.shape[1]), "width": int(depths.shape[2])}))
 
 
 def _train_config(args: argparse.Namespace):
