@@ -138,22 +138,15 @@ def run_scene(scene: str = "corridor", depth: str = "gt", init: str = "motion", 
     seq = seq if seq is not None else render_sequence(scene, frames, h, w, seed=seed, progress=progress)
     gt = np.linalg.inv(seq.T_w_c[0]) @ seq.T_w_c  # frame 0 = world, as the tracker's
     net = _networks_for(scene, seq, checkpoint) if depth == "model" or init == "posenet" else None
-    notes = []
-    if depth == "none":
-        result = run_mono_vo(seq.images, seq.K, n_features=n_features, progress=progress)
-        return SceneRun(scene, depth, init, seq, result, trajectory_metrics(gt, result.T_w_c),
-                        net.T_w_c if net else None, None, ("monocular baseline: scale 1 from the first pair",))
-    depths = seq.depths if depth == "gt" else net.depths
-    guesses = None
-    if init == "posenet":
-        guesses = net.rel_poses.copy()
-        if depth == "gt":
-            s = _gt_over_pred(seq.depths[0], net.depths[0])
-            guesses[:, :3, 3] *= s
-            notes.append(f"PoseNet translations scaled by {s:.4g} (median GT/predicted depth, frame 0)")
-    result = run_slam(seq.images, depths, seq.K, guesses, n_features=n_features, config=config, progress=progress)
-    return SceneRun(scene, depth, init, seq, result, trajectory_metrics(gt, result.T_w_c),
-                    net.T_w_c if net else None, depths, tuple(notes), config)
+    depths = {"gt": seq.depths, "model": net.depths if net else None, "none": None}[depth]
+    guesses, notes = (net.rel_poses.copy() if init == "posenet" else None), []
+    if init == "posenet" and depth == "gt":
+        s = _gt_over_pred(seq.depths[0], net.depths[0])
+        guesses[:, :3, 3] *= s
+        notes.append(f"PoseNet translations scaled by {s:.4g} (median GT/predicted depth, frame 0)")
+    run = _track(scene, seq, depth, init, net, depths, guesses, notes, n_features=n_features, config=config,
+                 progress=progress)
+    return replace(run, metrics=trajectory_metrics(gt, run.result.T_w_c))
 
 
 def run_frames(video, checkpoint, depth: str = "model", init: str = "posenet", *, n_features: int = 2000,
@@ -170,17 +163,27 @@ def run_frames(video, checkpoint, depth: str = "model", init: str = "posenet", *
         raise ValueError(f"init: expected one of {INITS}, got {init!r}")
     images, K = np.asarray(video.images), np.asarray(video.K, dtype=np.float64)
     net = _networks(checkpoint, images, K) if depth == "model" or init == "posenet" else None
+    return _track(getattr(video, "name", "frames"), video, depth, init, net, net.depths if net else None,
+                  net.rel_poses.copy() if init == "posenet" else None,
+                  ["no ground truth: the trajectory is in the depth network's unit"],
+                  n_features=n_features, config=config if config is not None else tracker_config("model"),
+                  progress=progress)
+
+
+def _track(name: str, seq, depth: str, init: str, net, depths, guesses, notes: list, *, n_features: int,
+           config: TrackerConfig, progress: bool) -> SceneRun:
+    """Track ``seq``'s frames (``images`` (N,H,W,3) uint8, ``K`` (3,3)): the monocular baseline
+    for depth "none", else run_slam with ``depths`` (N,H,W) and the ``guesses`` T_{i−1}_i (or
+    None: the motion model). Metrics: the tracked fraction (run_scene adds the ATE)."""
+    images, K = np.asarray(seq.images), np.asarray(seq.K, dtype=np.float64)
     if depth == "none":
-        result, config, notes = run_mono_vo(images, K, n_features=n_features, progress=progress), None, \
-            ("monocular baseline: scale 1 from the first pair",)
+        result = run_mono_vo(images, K, n_features=n_features, progress=progress)
+        depths, config, notes = None, None, ["monocular baseline: scale 1 from the first pair"]
     else:
-        config = config if config is not None else tracker_config("model")
-        guesses = net.rel_poses.copy() if init == "posenet" else None
-        result = run_slam(images, net.depths, K, guesses, n_features=n_features, config=config, progress=progress)
-        notes = ("no ground truth: the trajectory is in the depth network's unit",)
+        result = run_slam(images, depths, K, guesses, n_features=n_features, config=config, progress=progress)
     tracked = float(np.isfinite(result.T_w_c).all(axis=(1, 2)).mean())
-    return SceneRun(getattr(video, "name", "frames"), depth, init, video, result, {"tracked_fraction": tracked},
-                    net.T_w_c if net else None, None if net is None else net.depths, notes, config)
+    return SceneRun(name, depth, init, seq, result, {"tracked_fraction": tracked}, net.T_w_c if net else None,
+                    depths, tuple(notes), config)
 
 
 def _networks_for(scene: str, seq, checkpoint) -> NetworkVideo:

@@ -140,13 +140,16 @@ def _predict(args: argparse.Namespace) -> int:
     def depths(indices):
         return predict_depths(depth_net, images_to_tensor(np.stack([video.images[i] for i in indices])))[:, 0].numpy()
 
-    # one colour range for the whole clip, from up to PREDICT_CHUNK evenly spaced frames
-    lo, hi = np.percentile(1.0 / depths(np.unique(np.linspace(0, n - 1, min(n, PREDICT_CHUNK)).round().astype(int))),
-                           [1, 99])
+    # one colour range for the whole clip, from up to PREDICT_CHUNK evenly spaced frames (kept, not run twice)
+    probe = np.unique(np.linspace(0, n - 1, min(n, PREDICT_CHUNK)).round().astype(int)).tolist()
+    known = dict(zip(probe, depths(probe)))
+    lo, hi = np.percentile(1.0 / np.stack(list(known.values())), [1, 99])
     medians = []
     for first in range(0, n, PREDICT_CHUNK):
         chunk = range(first, min(first + PREDICT_CHUNK, n))
-        d = depths(chunk)
+        todo = [i for i in chunk if i not in known]
+        known.update(zip(todo, depths(todo)) if todo else ())
+        d = np.stack([known.pop(i) for i in chunk])
         _write_depths(out, d, [video.frame_indices[i] for i in chunk], lo, hi)
         medians.append(float(np.median(d)))
     (out / "frames.json").write_text(json.dumps({"checkpoint": str(args.checkpoint), "data": str(args.data),

@@ -200,5 +200,5 @@ def step_batches(data: SnippetDataset, batch_size: int, seed: int, steps: range,
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
         raise ValueError(f"workers: expected an int ≥ 0 (0: load in this process), got {workers!r}")
     per_epoch, shard = max(len(data) // batch_size, 1), shard or (lambda items: items)
-    keys = [[(s // per_epoch, i) for i in shard(batch_indices(len(data), batch_size, seed, s))] for s in steps]
+    keys = ([(s // per_epoch, i) for i in shard(batch_indices(len(data), batch_size, seed, s))] for s in steps)
     return iter(torch.utils.data.DataLoader(_Keyed(data), batch_sampler=keys, collate_fn=collate, num_workers=workers))
