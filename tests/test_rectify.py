@@ -116,6 +116,21 @@ class TestPosesAndDataset:
         plain = SnippetDataset(room, offset=2, rectify="orb")[0]
         torch.testing.assert_close(plain.imgs_src, torch.from_numpy(imgs).permute(0, 3, 1, 2).float() / 255)
 
+    def test_dataset_keeps_each_pair_rotation_not_its_frames(self, room, monkeypatch):
+        """ORB runs once per pair; the derotated frames are rebuilt from the kept R on every
+        access (so a dataset read from disk is not copied into memory), the same each time."""
+        import scdepth_mini.data.rectify as rectify_mod
+        calls = []
+        real = rectify_mod.estimate_rotation
+        monkeypatch.setattr(rectify_mod, "estimate_rotation", lambda *a, **k: calls.append(1) or real(*a, **k))
+        ds = SnippetDataset(room, offset=2, rectify="orb")
+        first, again = ds[0], ds[0]
+        assert len(calls) == 2  # two sources, estimated on the first access only
+        torch.testing.assert_close(first.imgs_src, again.imgs_src, rtol=0, atol=0)
+        torch.testing.assert_close(first.content_src, again.content_src, rtol=0, atol=0)
+        kept = [r for v in vars(ds).values() if isinstance(v, dict) for r in v.values()]
+        assert kept and all(np.shape(r) == (2, 3, 3) for r in kept)  # rotations, no frames
+
     def test_gt_needs_poses(self, room):
         class NoPoses:
             images, K = room.images, room.K

@@ -113,8 +113,8 @@ def rotation_homography(K, R_src_tgt) -> np.ndarray:
 def derotate(img_src: np.ndarray, K, R_src_tgt) -> np.ndarray:
     """The source image seen with the target's orientation: ``out(x') = img_src(K R K⁻¹ x')``.
 
-    Args: img_src (H,W,3) (any dtype cv2 warps, e.g. uint8); K (3,3); R_src_tgt (3,3).
-    Returns: (H,W,3), same dtype; pixels whose ray leaves the source are 0 (black).
+    Args: img_src (H,W,3) or (H,W) (any dtype cv2 warps, e.g. uint8); K (3,3); R_src_tgt (3,3).
+    Returns: the same shape and dtype; pixels whose ray leaves the source are 0 (black).
     ``cv2.warpPerspective`` with ``WARP_INVERSE_MAP`` samples ``src(M x)`` for every output
     pixel x, which is exactly the resampling above with M = K R K⁻¹.
     """
@@ -127,8 +127,7 @@ def derotate(img_src: np.ndarray, K, R_src_tgt) -> np.ndarray:
 
 def derotate_valid(shape, K, R_src_tgt) -> np.ndarray:
     """(H,W) bool: True where the derotated image of ``shape`` (H,W,…) saw the source."""
-    ones = np.full(tuple(shape[:2]), 255, np.uint8)
-    return derotate(ones[..., None].repeat(3, -1), K, R_src_tgt)[..., 0] == 255
+    return derotate(np.full(tuple(shape[:2]), 255, np.uint8), K, R_src_tgt) == 255
 
 
 def _gt_rotation(T_w_c: np.ndarray, t: int, s: int) -> np.ndarray:
@@ -144,12 +143,18 @@ def rectified_sources(seq, t: int, sources, rotation: str = "orb") -> tuple[np.n
         (estimate_rotation, identity where it fails) or "gt" (the ground-truth rotation).
     Returns: imgs_src (S,H,W,3) uint8 derotated, R (S,3,3) float64 the R_src_tgt used.
     """
+    Rs = source_rotations(seq, t, sources, rotation)
+    K = np.asarray(seq.K, dtype=np.float64)
+    return np.stack([derotate(seq.images[s], K, R) for s, R in zip(sources, Rs)]), Rs
+
+
+def source_rotations(seq, t: int, sources, rotation: str = "orb") -> np.ndarray:
+    """R_src_tgt (S,3,3) float64 of target ``t`` and each of ``sources`` (the rotations
+    :func:`rectified_sources` derotates with; arguments as there)."""
     T_w_c = getattr(seq, "T_w_c", None)
     _check_rotation_source(rotation, T_w_c, "seq.T_w_c")
     K = np.asarray(seq.K, dtype=np.float64)
-    Rs = [_pair_rotation(seq.images, K, T_w_c, t, s, rotation) for s in sources]
-    imgs = np.stack([derotate(seq.images[s], K, R) for s, R in zip(sources, Rs)])
-    return imgs, np.stack(Rs)
+    return np.stack([_pair_rotation(seq.images, K, T_w_c, t, s, rotation) for s in sources])
 
 
 def video_rotations(images: np.ndarray, K, rotation: str = "orb", T_w_c=None) -> np.ndarray:

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from scdepth_mini import geometry, validate
-from scdepth_mini.data.rectify import ROTATION_SOURCES, derotate_valid, derotated_poses, rectified_sources
+from scdepth_mini.data.rectify import ROTATION_SOURCES, derotate, derotate_valid, derotated_poses, source_rotations
 from scdepth_mini.data.tensors import images_to_tensor
 
 MIRROR = torch.diag(torch.tensor([-1.0, 1.0, 1.0, 1.0], dtype=torch.float64))
@@ -84,7 +84,8 @@ class SnippetDataset(torch.utils.data.Dataset):
         rectify: None, "orb" or "gt": weak rectification (the paper's Table 4 "WR") —
         each source is derotated towards the target before augmentation (rotation
         estimated from ORB matches, or the ground truth), and ``T_src_tgt`` becomes the
-        remaining motion. Estimated rotations are computed once per pair and kept.
+        remaining motion. Each pair's rotation is computed once and kept (3×3 numbers,
+        not the derotated frames: a dataset on disk stays on disk).
     """
 
     def __init__(self, sequence, offset: int = 1, augment: bool = False, profile: str = "clean", seed: int = 0,
@@ -103,7 +104,7 @@ class SnippetDataset(torch.utils.data.Dataset):
             if rectify == "gt" and getattr(video, "T_w_c", None) is None:
                 raise ValueError(f"rectify: 'gt' needs {where}.T_w_c (ground-truth poses); it has none, use 'orb'")
         self.videos, self.offset, self.augment, self.profile, self.seed = videos, offset, augment, profile, seed
-        self.rectify, self._rectified = rectify, {}
+        self.rectify, self._rotations = rectify, {}
         self.epoch = 0
         self.indices = [(v, t) for v, video in enumerate(videos) for t in range(offset, len(video.images) - offset)]
 
@@ -133,16 +134,16 @@ class SnippetDataset(torch.utils.data.Dataset):
     def _sources(self, v: int, t: int) -> tuple:
         """Source frames (2,H,W,3) uint8 of target t of video v, derotated when rectifying; the
         R (2,3,3) used and content (2,H,W,3) uint8, 255 where each derotated source saw its
-        image and 0 on its black border (both None when not rectifying). Kept per pair."""
+        image and 0 on its black border (both None when not rectifying). R is kept per pair."""
         video, pair = self.videos[v], (t - self.offset, t + self.offset)
         if self.rectify is None:
             return np.stack([video.images[s] for s in pair]), None, None
-        if (v, t) not in self._rectified:
-            imgs, R = rectified_sources(video, t, pair, self.rectify)
-            K = np.asarray(video.K, dtype=np.float64)
-            content = np.stack([derotate_valid(imgs.shape[1:], K, r) for r in R]).astype(np.uint8) * 255
-            self._rectified[v, t] = imgs, R, np.repeat(content[..., None], 3, -1)
-        return self._rectified[v, t]
+        if (v, t) not in self._rotations:  # ORB + essential matrix once per pair; the warps each time
+            self._rotations[v, t] = source_rotations(video, t, pair, self.rectify)
+        R, K = self._rotations[v, t], np.asarray(video.K, dtype=np.float64)
+        imgs = np.stack([derotate(video.images[s], K, r) for s, r in zip(pair, R)])
+        content = np.stack([derotate_valid(imgs.shape[1:], K, r) for r in R]).astype(np.uint8) * 255
+        return imgs, R, np.repeat(content[..., None], 3, -1)
 
     def _poses(self, video, t: int, flipped: bool, R: "np.ndarray | None" = None) -> "torch.Tensor | None":
         """Ground-truth T_src_tgt (2,4,4) (the motion left after derotation by R, if any); a
