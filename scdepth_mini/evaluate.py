@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, render_sequence
-from scdepth_mini.metrics import depth_consistency, depth_errors, scale_consistency
+from scdepth_mini.metrics import DepthErrorSum, ScaleConsistency, depth_consistency
 from scdepth_mini.metrics.trajectory import inverse_poses
 from scdepth_mini.inference import inference_rotations, predict_depths, predict_relative_poses
 from scdepth_mini.train import gt_pose_unit, load_checkpoint
@@ -94,7 +94,7 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
     if getattr(cfg, "pose_source", "net") == "gt":  # PoseNet never trained: the poses the run warped with
         rel = np.concatenate([np.eye(4)[None], inverse_poses(seq.T_w_c[:-1]) @ seq.T_w_c[1:]])
         rel[:, :3, 3] /= gt_pose_unit(scene)
-    return _evaluate(depth_net, pose_net, cfg, seq.images, seq.depths, seq.K, METRIC_DATASET[scene], rel,
+    return _evaluate(depth_net, pose_net, cfg, seq.images, [seq.depths], seq.K, METRIC_DATASET[scene], rel,
                      (scene, frames, seed))
 
 
@@ -103,34 +103,55 @@ def evaluate_frames(depth_net, pose_net, cfg, data, gt, dataset: str = "kitti", 
     cam.txt in it, else a 60° guess; Table 5 uses it), ``gt`` a folder holding NAME.npy, the
     depth in metres (0 = no measurement, any size), for every frame NAME.png / NAME.jpg kept
     with ``step``; ``dataset`` "kitti" or "nyu" sets the crop and depth cap. Frames are resized
-    to the training size; the errors are computed at the GT's size (``depth_errors``)."""
+    to the training size (and held, at that size); the errors are computed at the GT's size
+    (``depth_errors``), the GT maps read GT_BATCH at a time, never all at once."""
     from pathlib import Path
     from scdepth_mini.data import load_frames
     if not Path(data).is_dir():
         raise ValueError(f"data: expected a folder of frames (their depth files are matched by name), got {data}")
     video = load_frames(data, step, (cfg.height, cfg.width), lazy=True)
-    depths = []
-    for frame in video.images.paths:
-        path = Path(gt) / f"{frame.stem}.npy"
+    paths = [Path(gt) / f"{frame.stem}.npy" for frame in video.images.paths]
+    for path in paths:
         if not path.is_file():
             raise FileNotFoundError(f"gt: {path} missing (one NAME.npy of depth in metres per frame NAME of {data})")
-        depths.append(np.load(path).astype(np.float32))
-        if depths[-1].shape != depths[0].shape or depths[-1].ndim != 2:
-            raise ValueError(f"gt: {path} holds an array of shape {depths[-1].shape}; expected (H, W) like the first, "
-                             f"{depths[0].shape}")
-    return _evaluate(depth_net, pose_net, cfg, np.asarray(video.images), np.stack(depths), video.K, dataset, None,
-                     (str(data), len(depths), None))
+    return _evaluate(depth_net, pose_net, cfg, np.asarray(video.images), _gt_batches(paths), video.K, dataset, None,
+                     (str(data), len(paths), None))
 
 
-def _evaluate(depth_net, pose_net, cfg, images_u8, gt_depths, K, dataset, rel, where) -> Evaluation:
+GT_BATCH = 64  # ground-truth maps read at a time by evaluate_frames (a KITTI map is 1.9 MB as float32)
+
+
+def _gt_batches(paths):
+    """The depth maps (n,H,W) float32 of ``paths``, GT_BATCH at a time; each must be 2-D and of the
+    first one's shape."""
+    shape = None
+    for first in range(0, len(paths), GT_BATCH):
+        batch = []
+        for path in paths[first:first + GT_BATCH]:
+            depth = np.load(path).astype(np.float32)
+            shape = depth.shape if shape is None else shape
+            if depth.shape != shape or depth.ndim != 2:
+                raise ValueError(f"gt: {path} holds an array of shape {depth.shape}; expected (H, W) like the first, "
+                                 f"{shape}")
+            batch.append(depth)
+        yield np.stack(batch)
+
+
+def _evaluate(depth_net, pose_net, cfg, images_u8, gt_batches, K, dataset, rel, where) -> Evaluation:
     """Evaluation of the networks on frames (N,H,W,3) uint8 at the training size with GT depth
-    (N,Hg,Wg) metres and K (3,3); ``where`` = (scene or folder, frames, seed or None)."""
+    in metres given as consecutive batches (n,Hg,Wg) that cover the N frames, and K (3,3);
+    ``where`` = (scene or folder, frames, seed or None)."""
     images = images_to_tensor(images_u8)
     pred = predict_depths(depth_net, images)
-    gt = torch.from_numpy(gt_depths)[:, None]
-    err = depth_errors(gt, pred, dataset=dataset, protocol="paper")
-    flat = depth_errors(gt, torch.ones_like(pred), dataset=dataset, protocol="paper")
-    sc = scale_consistency(gt, pred, dataset=dataset, protocol="paper")
+    errors, flat_errors, done = DepthErrorSum(dataset, "paper"), DepthErrorSum(dataset, "paper"), 0
+    for gt in gt_batches:
+        p, done = pred[done:done + len(gt)], done + len(gt)
+        errors.add(gt, p)
+        flat_errors.add(gt, torch.ones_like(p))
+    if done != len(pred):
+        raise ValueError(f"gt: depth maps for {done} frames, expected {len(pred)}")
+    err, flat = errors.result(), flat_errors.result()
+    sc = ScaleConsistency.of(err.scale)
     rotations = inference_rotations(cfg, images_u8, K)
     consistency = video_consistency(pred, pose_net, images, torch.from_numpy(K), rotations=rotations, rel=rel)
     return Evaluation(*where, {k: float(getattr(err, k)) for k in ERROR_NAMES},

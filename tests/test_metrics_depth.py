@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 import torch
 
-from scdepth_mini.metrics import crop_box, depth_errors, resize_pred, scale_consistency, valid_mask
+from scdepth_mini.metrics import (DepthErrorSum, ScaleConsistency, crop_box, depth_errors, resize_pred,
+                                  scale_consistency, valid_mask)
 
 PAPER_TOL = 1e-4  # relative, for depths up to ~50 m through the paper protocol's round trip
 FIELDS = ("abs_diff", "abs_rel", "sq_rel", "log10", "rmse", "rmse_log", "a1", "a2", "a3")
@@ -226,3 +227,38 @@ class TestScaleConsistency:
         assert sc.median == pytest.approx(1.0, rel=PAPER_TOL)
         # every frame shares pred, so the round trip's factor cancels in ratios / median
         assert sc.std_normalised == pytest.approx(math.sqrt(0.02 / 3), rel=1e-6)
+
+
+class TestDepthErrorSum:
+    """Errors added a batch at a time equal one depth_errors call on all the images: the means
+    are over images, so nothing may depend on how they are split."""
+
+    def frames(self):
+        rng = np.random.default_rng(5)
+        gt = rng.uniform(1, 60, size=(6, 1, 24, 40))
+        gt[2] = 0.0  # no measurement at all: skipped, alone in its batch below
+        gt[4, :, :12] = 0.0
+        return gt, rng.uniform(1, 60, size=(6, 1, 12, 20))  # at half size: resized to the GT's
+
+    @pytest.mark.parametrize("protocol", ["paper", "train"])
+    def test_batches_equal_one_call(self, protocol):
+        gt, pred = self.frames()
+        whole = depth_errors(gt, pred, "kitti", protocol)
+        parts = DepthErrorSum("kitti", protocol)
+        for lo, hi in ((0, 2), (2, 3), (3, 6)):  # the second batch holds only the empty frame
+            parts.add(gt[lo:hi], pred[lo:hi])
+        got = parts.result()
+        assert as_dict(got) == as_dict(whole)
+        np.testing.assert_array_equal(got.scale, whole.scale)
+        assert (got.num_images, got.skipped) == (whole.num_images, whole.skipped) == (5, 1)
+        sc, of = scale_consistency(gt, pred, "kitti", protocol), ScaleConsistency.of(got.scale)
+        np.testing.assert_array_equal(of.ratios, sc.ratios)
+        assert len(of.ratios) == 5 and (of.median, of.std_normalised) == (sc.median, sc.std_normalised)
+
+    def test_nothing_valid_is_an_error_naming_gt(self):
+        parts = DepthErrorSum("nyu")
+        parts.add(np.zeros((2, 8, 8)), np.ones((2, 8, 8)))
+        with pytest.raises(ValueError, match=r"gt: no valid pixels .* any of the 2 images"):
+            parts.result()
+        with pytest.raises(ValueError, match="protocol"):
+            DepthErrorSum("kitti", "eigen")

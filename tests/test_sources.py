@@ -217,12 +217,15 @@ def test_cli_predict_writes_depth_maps(tmp_path, clips, capsys, monkeypatch, chu
     assert "none.mp4 not found (expected a folder of frames or a video file)" in capsys.readouterr().err
 
 
-def test_eval_on_your_frames_with_ground_truth(tmp_path, clips, capsys):
+@pytest.mark.parametrize("gt_batch", [64, 2])
+def test_eval_on_your_frames_with_ground_truth(tmp_path, clips, capsys, monkeypatch, gt_batch):
     """scdepth-mini eval --data --gt: the shipped corridor model on 96x144 corridor frames
     with their rendered depth as NAME.npy; AbsRel equals depth_errors of predict_depths on the
-    frames resized to 64x224 against that depth (paper protocol, KITTI crop and cap)."""
+    frames resized to 64x224 against that depth (paper protocol, KITTI crop and cap), whether
+    the 7 maps are read in one batch or two at a time."""
     import json
-    from scdepth_mini import cli
+    from scdepth_mini import cli, evaluate
+    monkeypatch.setattr(evaluate, "GT_BATCH", gt_batch)
     from scdepth_mini.data import images_to_tensor, load_image_folder
     from scdepth_mini.demo_model import shipped_checkpoint
     from scdepth_mini.inference import predict_depths
@@ -244,6 +247,10 @@ def test_eval_on_your_frames_with_ground_truth(tmp_path, clips, capsys):
     figures = json.loads((tmp_path / "ev.json").read_text())
     assert figures["abs_rel"] == pytest.approx(expected.abs_rel, rel=1e-9) and figures["frames"] == 7
     assert 0 <= figures["fitness"] <= 1 and figures["seed"] is None
+    np.save(tmp_path / "gt" / "000005.npy", seq.depths[5][:-1])
+    assert cli.main(args) == 2
+    assert "000005.npy holds an array of shape (95, 144); expected (H, W) like the first, (96, 144)" in \
+        capsys.readouterr().err
     (tmp_path / "gt" / "000003.npy").unlink()
     assert cli.main(args) == 2
     assert "gt: " in (err := capsys.readouterr().err) and "000003.npy missing" in err

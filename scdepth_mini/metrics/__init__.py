@@ -1,6 +1,6 @@
 """Evaluation metrics (layer 2): depth errors, registration and trajectory errors."""
 from scdepth_mini.metrics.depth import (
-    DepthErrors, ScaleConsistency, crop_box, depth_errors, resize_pred, scale_consistency,
+    DepthErrorSum, DepthErrors, ScaleConsistency, crop_box, depth_errors, resize_pred, scale_consistency,
     valid_mask,
 )
 from scdepth_mini.metrics.registration import (
@@ -15,7 +15,7 @@ from scdepth_mini.metrics.odometry import (
 from scdepth_mini.metrics.trajectory_io import Trajectory, read_trajectory, write_trajectory
 
 __all__ = [
-    "DepthErrors", "ScaleConsistency", "crop_box", "depth_errors", "resize_pred",
+    "DepthErrorSum", "DepthErrors", "ScaleConsistency", "crop_box", "depth_errors", "resize_pred",
     "scale_consistency", "valid_mask",
     "RegistrationResult", "backproject", "depth_consistency", "registration_metrics",
     "ATEResult", "RPEResult", "ate", "ate_result", "rpe", "umeyama_alignment",

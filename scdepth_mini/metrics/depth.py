@@ -65,6 +65,14 @@ class ScaleConsistency:
     median: float  # median of ``ratios``
     std_normalised: float  # np.std(ratios / median) (population std, ddof=0)
 
+    @classmethod
+    def of(cls, scale: np.ndarray) -> "ScaleConsistency":
+        """From :class:`DepthErrors`' per-image ``scale`` (N,) (NaN for skipped images)."""
+        ratios = np.asarray(scale, dtype=np.float64)
+        ratios = ratios[np.isfinite(ratios)]
+        median = float(np.median(ratios))
+        return cls(ratios=ratios, median=median, std_normalised=float(np.std(ratios / median)))
+
 
 def crop_box(height: int, width: int, dataset: str = "kitti",
              protocol: str = "paper") -> "tuple[int, int, int, int] | None":
@@ -129,27 +137,46 @@ def depth_errors(gt, pred, dataset: str = "kitti", protocol: str = "paper",
     Returns: DepthErrors; an image with no valid pixel is skipped and counted in ``skipped``.
     Raises: ValueError when no image has a valid pixel, or for bad arguments.
     """
-    validate.choice("dataset", dataset, tuple(MAX_DEPTH))
-    validate.choice("protocol", protocol, PROTOCOLS)
-    max_depth = _max_depth(dataset, max_depth)
-    gt, pred = _as_depth("gt", gt), _as_depth("pred", pred)
-    validate.same_size("pred", pred.shape[0], gt.shape[0], "batch size", "gt")
-    pred = resize_pred(pred, tuple(gt.shape[-2:]), protocol)
-    valid = valid_mask(gt, dataset, protocol, max_depth)
-    rows, scales = [], []
-    for g, p, m in zip(gt.numpy(), pred.numpy(), valid.numpy()):
-        if not m.any():
-            scales.append(np.nan)
-            continue
-        p, scale = _scaled(g[m], p[m], protocol, max_depth, median_scaling)
-        rows.append(image_errors(g[m], p))
-        scales.append(scale)
-    if not rows:
-        raise ValueError(f"gt: no valid pixels ({MIN_GT[protocol]:g} < gt < {max_depth:g} m inside "
-                         f"the {dataset}/{protocol} crop) in any of the {gt.shape[0]} images")
-    means = np.mean(rows, axis=0)
-    return DepthErrors(**{k: float(v) for k, v in zip(ERROR_NAMES, means)}, scale=np.array(scales),
-                       num_images=len(rows), skipped=gt.shape[0] - len(rows))
+    errors = DepthErrorSum(dataset, protocol, max_depth, median_scaling)
+    errors.add(gt, pred)
+    return errors.result()
+
+
+class DepthErrorSum:
+    """:func:`depth_errors` of images given a batch at a time: ``add(gt, pred)`` (as
+    depth_errors takes them) for each batch, then ``result()`` — the same DepthErrors as one
+    call on all of them (the means are over images), without holding every GT map at once."""
+
+    def __init__(self, dataset: str = "kitti", protocol: str = "paper", max_depth: "float | None" = None,
+                 median_scaling: bool = True):
+        validate.choice("dataset", dataset, tuple(MAX_DEPTH))
+        validate.choice("protocol", protocol, PROTOCOLS)
+        self.dataset, self.protocol, self.median_scaling = dataset, protocol, median_scaling
+        self.max_depth = _max_depth(dataset, max_depth)
+        self._rows: list = []
+        self._scales: list = []
+
+    def add(self, gt, pred) -> None:
+        """One batch: gt (B,1,H,W) / (B,H,W) metres, pred (B,1,h,w) / (B,h,w) ≥ 0."""
+        gt, pred = _as_depth("gt", gt), _as_depth("pred", pred)
+        validate.same_size("pred", pred.shape[0], gt.shape[0], "batch size", "gt")
+        pred = resize_pred(pred, tuple(gt.shape[-2:]), self.protocol)
+        valid = valid_mask(gt, self.dataset, self.protocol, self.max_depth)
+        for g, p, m in zip(gt.numpy(), pred.numpy(), valid.numpy()):
+            if not m.any():
+                self._scales.append(np.nan)
+                continue
+            p, scale = _scaled(g[m], p[m], self.protocol, self.max_depth, self.median_scaling)
+            self._rows.append(image_errors(g[m], p))
+            self._scales.append(scale)
+
+    def result(self) -> DepthErrors:
+        if not self._rows:
+            raise ValueError(f"gt: no valid pixels ({MIN_GT[self.protocol]:g} < gt < {self.max_depth:g} m inside "
+                             f"the {self.dataset}/{self.protocol} crop) in any of the {len(self._scales)} images")
+        means = np.mean(self._rows, axis=0)
+        return DepthErrors(**{k: float(v) for k, v in zip(ERROR_NAMES, means)}, scale=np.array(self._scales),
+                           num_images=len(self._rows), skipped=len(self._scales) - len(self._rows))
 
 
 def image_errors(g: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -175,10 +202,7 @@ def scale_consistency(gt, pred, dataset: str = "kitti", protocol: str = "paper",
     Returns: ScaleConsistency(ratios (N',), median, std_normalised); a scale-consistent
         predictor has std_normalised ≈ 0. Frames without valid pixels are left out.
     """
-    scale = depth_errors(gt, pred, dataset, protocol, max_depth, median_scaling=True).scale
-    ratios = scale[np.isfinite(scale)]
-    median = float(np.median(ratios))
-    return ScaleConsistency(ratios=ratios, median=median, std_normalised=float(np.std(ratios / median)))
+    return ScaleConsistency.of(depth_errors(gt, pred, dataset, protocol, max_depth, median_scaling=True).scale)
 
 
 def _scaled(g: np.ndarray, p: np.ndarray, protocol: str, max_depth: float,
