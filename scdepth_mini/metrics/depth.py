@@ -171,6 +171,7 @@ class DepthErrorSum:
             self._scales.append(scale)
 
     def result(self) -> DepthErrors:
+        """The errors of every image added so far; ValueError when none had a valid pixel."""
         if not self._rows:
             raise ValueError(f"gt: no valid pixels ({MIN_GT[self.protocol]:g} < gt < {self.max_depth:g} m inside "
                              f"the {self.dataset}/{self.protocol} crop) in any of the {len(self._scales)} images")
