@@ -457,14 +457,16 @@ out: 0.125, 0.123, 0.116, 0.117, 0.120 and 0.142, 0.139, 0.134, 0.127, 0.129; ov
 was about as good from 1200 steps on and worse before; 0.998 lags far behind a network that
 is still learning (0.30 at 800 steps, 0.15 at 1600); twice the depth network's learning rate
 with the average was no better (0.129 and 0.131 at 1200 steps). The benchmark has trained
-1200 steps and delivered the average since then. With the average, three more single
+1200 steps and delivered the average since then. With the average, four more single
 changes stayed within the noise (1200 steps, one thread, training seeds 0 and 1; seed 1000,
 then the three-video mean; the recipe itself gave 0.116 and 0.134, 0.097 and 0.108): half
 the smoothness weight, $\\beta = 0.05$ (0.117 and 0.126; 0.100 and 0.104); no auto-mask
 $M_a$, which on this video drops 11 % of the pixels 5 to 10 m away and 23 % of those beyond
 40 m although the camera never stops (the benchmark's networks, frames 22 to 38 of seed 1000;
-0.121 and 0.127; 0.101 and 0.110); and 40 training layouts of 15 frames instead of 20
-(0.122 and 0.134; 0.112 and 0.109). Run by the benchmark on one machine on one
+0.121 and 0.127; 0.101 and 0.110); 40 training layouts of 15 frames instead of 20
+(0.122 and 0.134; 0.112 and 0.109); and Monodepth2's remedy for occlusions, the per-pixel
+**minimum** of the two sources' errors instead of their sum for the pairs that rebuild the
+target (0.115 and 0.136; 0.105 and 0.112). Run by the benchmark on one machine on one
 day (2026-12-17, two threads), the recipe before (1000 steps, no average) gave seed 1000 an
 AbsRel of 0.1329, the three-video mean 0.1107 and the 200-frame mean 0.0932; the new one
 0.1203, 0.1013 and 0.0807. The earlier record of 0.1102 on seed 1000 was the recipe before on
