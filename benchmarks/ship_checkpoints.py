@@ -38,14 +38,15 @@ COMMON = "--preset cpu-small --steps 800 --seed 0"
 # masks such a run collapsed to a constant depth; with them (`--rectify orb`, same command
 # otherwise) it stayed constant for 600 steps and then reached AbsRel 0.096 by step 800 (one
 # seed; without WR at all the run stays at the constant map's 0.1288 for all 800 steps).
-# Why the corridor pair is not long_corridor.py's recipe (two loss scales, PoseNet lr 2e-3, pose
-# cycle 0.5, weight average, 1200 steps on 20 layouts), which scores better (seed 1000 AbsRel
-# 0.1203 vs 0.1667; without L_G 0.1358 vs 0.1782): shipped as corridor_full / corridor_no_lg
-# (2026-12-18), its PoseNet alone tracked the 300 held-out frames of bench_slam.py at 0.28 %
-# Sim(3) ATE against 0.43 % for the Pseudo-RGBD SLAM with its depth (PoseNet prior; 0.39 % with
-# the motion model); with this command's networks 2.98 % and 0.60 % (results.json of 2026-12-13). The chapters and
-# the SLAM benchmark are about the paper's setting — SLAM refining a PoseNet trained with Eq. 1 —
-# and the recipe's pose-cycle term and own learning rate are not the paper's.
+# Why the corridor pair is not trained longer: better-trained networks make PoseNet alone beat the
+# Pseudo-RGBD SLAM on bench_slam.py's corridor video, the SLAM chapter's setting (measured
+# 2026-12-18, 300 held-out frames, Sim(3) ATE; this command's networks: PoseNet alone 2.98 %, SLAM
+# with their depth 0.64 % (PoseNet prior) / 0.68 % (motion model), seed 1000 AbsRel 0.1667):
+# - the same objective, --steps 1200 --train-sequences 20 --ema 0.99: alone 0.22 %, SLAM 0.47 % /
+#   0.49 %, AbsRel 0.1233;
+# - long_corridor.py's recipe (also two loss scales, PoseNet lr 2e-3, pose cycle 0.5): alone
+#   0.28 %, SLAM 0.43 % / 0.39 %, AbsRel 0.1203 (no L_G: 0.1358).
+# Chapter 11 says so; which networks the course should ship is open (issue 3's notes).
 CORRIDOR = f"--scene corridor --size 64x224 {COMMON} --lr 5e-4"
 ROOM = f"--scene room --size 128x160 {COMMON} --lr 1e-4 --offset 6 --rectify gt"
 # "no_lg" drops L_G and with it M_s, which is computed from L_G's D_diff (the paper: "simply
