@@ -143,20 +143,20 @@ def _predict(args: argparse.Namespace) -> int:
     # one colour range for the whole clip, from up to PREDICT_CHUNK evenly spaced frames (kept, not run twice)
     probe = np.unique(np.linspace(0, n - 1, min(n, PREDICT_CHUNK)).round().astype(int)).tolist()
     known = dict(zip(probe, depths(probe)))
-    lo, hi = np.percentile(1.0 / np.stack(list(known.values())), [1, 99])
-    medians = []
+    sample = np.stack(list(known.values()))
+    lo, hi = np.percentile(1.0 / sample, [1, 99])
     for first in range(0, n, PREDICT_CHUNK):
         chunk = range(first, min(first + PREDICT_CHUNK, n))
         todo = [i for i in chunk if i not in known]
         known.update(zip(todo, depths(todo)) if todo else ())
         d = np.stack([known.pop(i) for i in chunk])
         _write_depths(out, d, [video.frame_indices[i] for i in chunk], lo, hi)
-        medians.append(float(np.median(d)))
     (out / "frames.json").write_text(json.dumps({"checkpoint": str(args.checkpoint), "data": str(args.data),
                                                  "step": args.data_step, "height": cfg.height, "width": cfg.width,
                                                  "frame_indices": [int(i) for i in video.frame_indices]}))
     print(f"{n} frames of {video.name} at {cfg.height}x{cfg.width}: depth/ and vis/ in {args.out} "
-          f"(median depth {float(np.median(medians)):.3f} in the network's unit)")
+          f"(median depth {float(np.median(sample)):.3f} in the network's unit, over {len(probe)} evenly "
+          f"spaced frames)")
     return 0
 
 
