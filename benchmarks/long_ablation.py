@@ -26,6 +26,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import torch
+from scdepth_mini.cli.args import parse_size
 from scdepth_mini.objective import TABLE2_VARIANTS
 from figures import previous_details, write_figures  # benchmarks/figures.py (the script's own folder)
 from long_corridor import CORRIDOR  # the corridor recipe (size, lr, batch, frames), one version
@@ -94,18 +95,18 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--steps", type=int, default=800)
-    ap.add_argument("--size", default="64x224")
+    ap.add_argument("--size", type=parse_size, default=(CORRIDOR["height"], CORRIDOR["width"]), metavar="HxW")
     ap.add_argument("--eval-videos", type=int, default=3, help="held-out videos (seeds 1000, 1001, …) per run")
     ap.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--resume", type=Path, default=None,
                     help="a log of an earlier run of this script: its finished runs are reused, not retrained")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
-    size = tuple(int(v) for v in args.size.split("x"))
-    header = f"long_ablation settings: steps={args.steps} size={args.size} eval_videos={args.eval_videos}"
+    size = args.size
+    header = f"long_ablation settings: steps={args.steps} size={size[0]}x{size[1]} eval_videos={args.eval_videos}"
     print(header, flush=True)
     done = read_log(args.resume, header) if args.resume else {}
-    title = (f"Ablation (Table 2 / 5 in miniature), corridor {args.size}, {args.steps} steps, {args.seeds} seeds, "
+    title = (f"Ablation (Table 2 / 5 in miniature), corridor {size[0]}x{size[1]}, {args.steps} steps, {args.seeds} seeds, "
              f"means over seeds of {args.eval_videos} held-out videos each")
     previous = previous_details("ablation")  # a subset of variants keeps the other variants' runs
     per_run: dict = {v: r for v, r in previous.get("runs", {}).items()

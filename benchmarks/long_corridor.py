@@ -25,16 +25,24 @@ A fourth, not in the paper: the result is a moving average of the weights (``--e
 in probes (one thread, 2026-12-17, training seeds 0 / 1) the average lowered seed 1000's AbsRel
 at 1200 steps from 0.120 / 0.150 to 0.116 / 0.134 and the three-video mean from 0.099 / 0.119
 to 0.097 / 0.108. Averaged, seed 1000 gained from 1000 to 1200 steps (0.123 / 0.139 →
-0.116 / 0.134), then little (1400: 0.117 / 0.127; 1600: 0.120 / 0.129), hence the default 1200.
+0.116 / 0.134), then little (1400: 0.117 / 0.127; 1600: 0.120 / 0.129), hence 1200 at 64x224.
+Since 2026-12-18 it trains and scores at 96x320 (the same field of view, ``scenes.intrinsics``:
+a far wall moves 1.43x as many pixels between frames) with three loss scales compared on
+downsampled images (``--pyramid``, SfMLearner's way; the coarsest 24x80), for 800 steps: such
+a step costs about 1.6x a 64x224 one of two upsampled scales, so 800 take about as long as
+1200 did. Probes (one thread, 2026-12-18, training seeds 0 / 1; seed 1000's AbsRel): the 64x224
+recipe 0.116 / 0.134; 1200 steps at 96x320 with two upsampled scales 0.109 / 0.104, with the
+pyramid 0.084 / 0.094; 800 pyramid steps 0.096 (seed 0); 700 upsampled-scale steps 0.157.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
 and, with the car parked, that error on its pixels within 4 m at 1/1 … 1/8 of the image size: how
 wide the loss's basin around the true depth is, ``where_the_error_sits``).
 Writes outputs/bench/corridor.json.
-Usage: python benchmarks/long_corridor.py [--steps 1200] [--train-sequences 20] [--lr 5e-4]
-                                          [--pose-lr 2e-3] [--num-scales 2] [--pose-cycle 0.5] [--ema 0.99]
-                                          [--pyramid]
+Usage: python benchmarks/long_corridor.py [--steps 800] [--size 96x320] [--num-scales 3] [--no-pyramid]
+                                          [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
+                                          [--ema 0.99]
+(``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
 from __future__ import annotations
 
@@ -44,6 +52,7 @@ import time
 from pathlib import Path
 
 import torch
+from scdepth_mini.cli.args import parse_size
 from figures import write_figures  # benchmarks/figures.py (the script's own folder)
 from heldout import error_split, mover_bias_by_depth, mover_landscape, score, true_networks  # benchmarks/heldout.py
 
@@ -54,15 +63,17 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 
 
 def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
-                 pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False) -> "tuple[dict, dict]":
+                 pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False,
+                 size: "tuple[int, int]" = (CORRIDOR["height"], CORRIDOR["width"])) -> "tuple[dict, dict]":
     """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
-    AbsRel sits (``where_the_error_sits``)."""
+    AbsRel sits (``where_the_error_sits``). ``size``: (H, W) of training and of every held-out
+    video (the same field of view at any size, ``scenes.intrinsics``)."""
     from dataclasses import replace
 
     from scdepth_mini.evaluate import evaluate_networks
     from scdepth_mini.train import TrainConfig, train
-    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "train_sequences": train_sequences, "lr": lr,
-                                             "pose_lr": pose_lr, "ema": ema})
+    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "height": size[0], "width": size[1], "steps": steps,
+                                             "train_sequences": train_sequences, "lr": lr, "pose_lr": pose_lr, "ema": ema})
     cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle, pyramid=pyramid))
     t0 = time.perf_counter()
     res = train(cfg, progress=True)
@@ -113,21 +124,24 @@ def where_the_error_sits(res, cfg) -> dict:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=1200)
+    ap.add_argument("--steps", type=int, default=800)
     ap.add_argument("--train-sequences", type=int, default=20, help="training layouts (frames split over them)")
     ap.add_argument("--lr", type=float, default=CORRIDOR["lr"], help="Adam learning rate")
     ap.add_argument("--pose-lr", type=float, default=2e-3, help="PoseNet's learning rate (0: the same as --lr)")
-    ap.add_argument("--num-scales", type=int, default=2, help="loss scales (1: the release's single scale)")
+    ap.add_argument("--num-scales", type=int, default=3, help="loss scales (1: the release's single scale)")
     ap.add_argument("--pose-cycle", type=float, default=0.5,
                     help="weight of the pose-cycle term (not in the paper; 0: off)")
     ap.add_argument("--ema", type=float, default=0.99,
                     help="decay of the moving average of the weights (not in the paper; 0: off)")
-    ap.add_argument("--pyramid", action="store_true",
-                    help="coarser loss scales at their own size, images downsampled (LossConfig.pyramid; not the release)")
+    ap.add_argument("--pyramid", action=argparse.BooleanOptionalAction, default=True,
+                    help="coarser loss scales at their own size, images downsampled (LossConfig.pyramid; not the "
+                         "release, which upsamples them: --no-pyramid)")
+    ap.add_argument("--size", type=parse_size, metavar="HxW", default=(96, 320),
+                    help="HxW of training and evaluation, multiples of 32 (the ablation and bounds: 64x224)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
-                                    args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid)
+                                    args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid, args.size)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

@@ -412,9 +412,9 @@ learning from photometric error costs (far surfaces with almost no parallax, the
 textureless patches); supervised → 0 is what the tiny network, 64×224 pixels and the step
 budget cost.
 
-The corridor benchmark itself (`benchmarks/long_corridor.py`, last line below) adds three
-settings that are not the authors' and that each lowered the held-out error in short
-probes: **two loss scales** instead of one (the half-size depth map's error, upsampled,
+Up to 2026-12-18 the corridor benchmark (`benchmarks/long_corridor.py`, last line below) trained
+at 64×224, the ladder's size, and added three settings that are not the authors' and that
+each lowered the held-out error in short probes: **two loss scales** instead of one (the half-size depth map's error, upsampled,
 moves whole 2×2 blocks at once: smoother gradients on low-texture walls, we suppose), and
 **PoseNet at its own learning rate** (`TrainConfig.pose_lr`, 4× the depth network's). A
 likely reason for the second: PoseNet's output is multiplied by 0.01, and Adam moves each
@@ -425,7 +425,10 @@ must compose to no motion. In 800-step probes it lowered the mean AbsRel of the 
 held-out videos on both training seeds tried (0.116 → 0.113 and 0.117 → 0.112) at no extra
 time. A plausible reading: the photometric loss alone lets each direction settle on its own
 error, and the cycle makes the two directions share one estimate, which the depth network
-then has to agree with from both sides. Its settings are printed with its figures.
+then has to agree with from both sides. Since 2026-12-18 the benchmark trains at 96×320 with
+three scales compared on downsampled images instead of two upsampled ones (the next section
+says why); PoseNet's learning rate and the pose cycle stay. Its settings are printed with its
+figures.
 
 How far one run's figure can be trusted: training is chaotic in the floating-point sense.
 The benchmark's recipe run on one CPU thread instead of two (the same data, seed and steps;
@@ -552,26 +555,29 @@ like a parked car at $c/(c+v)$ of its distance, and the loss prefers that nearer
 seed 1000's car, $v \\approx 0.36$ and $c = 0.6$: about 0.62; a test in
 `tests/test_bench_helpers.py` checks both this and that a *parked* car's minimum is at 1).
 With the **trained** networks (solid; $f = 1$ is their prediction, the dotted line where
-the car's true depth would be), the error is flat around the prediction and falls only far
-below it, near that wrong static depth. At the prediction the loss gives almost no gradient
-either way, so the car's depth is what smoothness and the surrounding road and walls make
+the car's true depth would be) the curve is shallow. For the 64×224 benchmark's networks
+(until 2026-12-18) it was flat around the prediction and fell only far below it, near that
+wrong static depth; the plot shows the current run's. Where the curve is that flat the loss
+gives almost no gradient either way, so the car's depth is what smoothness and the surrounding road and walls make
 of it, and the truth is not a minimum of the loss at all. Nothing in SC-Depth's objective
 addresses this (the paper's masks down-weight pixels that do not fit; this one fits, at the
 wrong depth); semantic masks or a ground-contact prior would be needed, which is beyond
 the paper and this course.
 
 Why *too far*, though, when the loss's minimum is nearer? The left one of the two plots after
-the table splits the car's bias by its true distance: beyond 8 m it is small, and it grows steadily as the car
-comes close, to about +0.85 (2.3× too far) within 3 m; the network never puts the car nearer
-than about 5 m, the nearest static surface it sees. It is not the car's motion. Two probes
+the table splits the car's bias by its true distance. For the 64×224 benchmark's network it was
+small beyond 8 m and grew steadily as the car came close, to about +0.85 (2.3× too far) within
+3 m; that network never put the car nearer than about 5 m, the nearest static surface it sees.
+(The current run, with the pyramid below, is too near from about 4 m on and still too far
+within 3 m: the plot.) It is not the car's motion. Two probes
 (the recipe, 1200 steps, one thread, training seed 0, 2026-12-18) trained on the same layouts
 with the left-lane car **parked** in every training video, or with **no** car at all; scored
 on seed 1000 with its car parked, they still put it +0.94 and +0.90 too far within 3 m, +0.39
 at 4 to 5 m. The reason is the width of the loss's basin, the right plot: with the true depth
 and poses, the photometric error on a *parked* car's pixels within 4 m of the camera as its
 depth is scaled by $f$. At the training size, $f = 0.85$ or $1.2$ is already as bad as any
-wrong depth: a point 3 m ahead and 2 m to the side sits about 90 pixels from the image centre
-and moves $90 \\cdot 0.6/3 \\approx 18$ pixels between frames, so a 15 % depth error misplaces
+wrong depth: at 64×224 a point 3 m ahead and 2 m to the side sits about 90 pixels from the
+image centre and moves $90 \\cdot 0.6/3 \\approx 18$ pixels between frames (at 96×320, 1.43× as many), so a 15 % depth error misplaces
 its match by about 3 pixels, beyond the reach of a 3×3 SSIM window and of bilinear sampling's
 gradient. A network that starts with an almost constant depth starts such pixels far off,
 and no gradient leads them back. On images downsampled by 4 that error is under a pixel, and
@@ -583,9 +589,9 @@ downsampled to its size (`LossConfig(pyramid=True)`, `--pyramid`; the SC-Depth r
 instead upsamples the coarse depth and compares at full size). In probes (the recipe, one
 thread, training seeds 0 and 1, 2026-12-18; seed 1000, then the three-video mean; the recipe
 itself in the probes above: 0.116 and 0.134, 0.097 and 0.108) three pyramid scales gave seed
-1000 0.107 and 0.108, the three-video mean 0.101 and 0.105. The car's part of seed 1000's AbsRel halved (0.043 in the
-benchmark's table above, 0.020 and 0.022), but the static surfaces 5 to 20 m away lost as
-much (0.055 → 0.065), and δ1 fell (0.873 and 0.868 against the benchmark's 0.880): with the
+1000 0.107 and 0.108, the three-video mean 0.101 and 0.105. The car's part of seed 1000's AbsRel halved (0.043 for the
+64×224 benchmark's network, 0.020 and 0.022), but the static surfaces 5 to 20 m away lost as
+much (0.055 → 0.065), and δ1 fell (0.873 and 0.868 against the 64×224 benchmark's 0.880): with the
 wider basin the network finds the loss's own minimum for the oncoming car, 0.6× its depth
 (bias −0.3 to −0.5 at 4 to 15 m), and a parked car in the left lane of a test video then
 comes out too near as well. Two pyramid scales (0.125, 0.110) and four (0.113, 0.108; training
@@ -597,10 +603,37 @@ motion-consistent depth. That looks like progress towards the target, and it is 
 metric. AbsRel charges $|\\hat D s/D - 1|$: 0.55 for a car 1.55× too far, 0.40 for one at 0.6×,
 though both are about equally wrong in log terms ($|\\log 1.55| = 0.44$, $|\\log 0.6| = 0.51$).
 Measured as the mean $|\\log(\\hat D s/D)|$ on the car's pixels, the schedule is better only on
-seed 1000 (0.34 to 0.39 on the three seeds, against 0.43 for the benchmark's network and 0.48
+seed 1000 (0.34 to 0.39 on the three seeds, against 0.43 for the 64×224 benchmark's network and 0.48
 for the recipe's seed 2) and worse on seeds 1001 and 1002 (0.42 to 0.48 against 0.20 to 0.37),
 and on the static pixels it is no better; δ1, which counts a factor
-either way alike, did not rise. The benchmark keeps the release's upsampled scales.
+either way alike, did not rise. At this size the benchmark kept the release's upsampled scales.
+
+**More pixels, and then the pyramid.** If the far surfaces' error is missing parallax, more
+pixels across the same field of view should shrink it (`scenes.intrinsics` scales K with the
+image, so at 96×320 a wall moves 1.43× as many pixels between frames). Trained at 96×320 with
+the recipe (1200 steps, one thread, training seeds 0 and 1; probes, 2026-12-18), seed 1000's
+AbsRel was 0.109 and 0.104 (at 64×224: 0.116 and 0.134), δ1 0.907 and 0.913, the three-video
+mean 0.091 and 0.093 (0.097 and 0.108). The static parts beyond 10 m fell (training seed 0:
+0.025, 0.010 and 0.007 from 10 to 20 m, 20 to 40 m and beyond, where the 64×224 benchmark had
+0.030, 0.012 and 0.010); the car's did not (0.044 and 0.036). But a step costs 1.7× as much:
+the 700 steps the budget allows left the network far from trained (0.157), and 600 steps at
+64×224 followed by 500 at 96×320 (1.3× the recipe's time) gave only 0.115 and 0.118.
+
+At 96×320 the pyramid behaves differently. Three pyramid scales (96×320, 48×160, 24×80) are
+*cheaper* than two upsampled ones, whose losses are both computed at full size, and the near
+static surfaces no longer pay for the car: with 1200 steps seed 1000's AbsRel was 0.084 and
+0.094, δ1 0.905 and 0.909 (three-video means 0.085 and 0.085), the static part 5 to 10 m
+away 0.019 (0.023 without the pyramid at this size). The car again comes out too near
+(bias −0.21), so part of its lower AbsRel is the metric's asymmetry above, but its mean
+$|\\log(\\hat D s/D)|$ fell as well (0.34, against 0.47 and 0.39 without the pyramid), while
+the static pixels' stayed about where they were (0.084 against 0.079 and 0.081). 800 such
+steps take about as long as the 64×224 recipe's 1200 and gave 0.096 (training seed 0).
+Since then the benchmark trains so (`--size 96x320 --num-scales 3 --pyramid --steps 800`; its
+line in the ladder's printout above and the plots of this section show that run). Set its
+figures against the last 64×224 run (2026-12-18, two threads: seed 1000 AbsRel 0.120, δ1
+0.880; the 200-frame videos 0.081 and 0.928): AbsRel fell, δ1 did not rise, and on the long
+videos δ1 fell. Fewer pixels are badly off, but no more of them are within 25 % of the truth,
+and δ1 stays well short of the issue's 0.93.
 
 For scale, the same split of the same network trained on the **true** depth (Eigen's loss at
 learning rate 1e-3, the average, 1200 steps, 20 layouts; a probe, 2026-12-17, one thread):
@@ -693,6 +726,9 @@ md("""
   surfaces with little parallax. Near the camera the photometric loss's basin is a few per
   cent of the depth wide, so the car stays too far; compared on downsampled images the basin
   widens, and the loss's own minimum for an oncoming car, 0.6× its depth, wins instead.
+  More pixels give the far surfaces more parallax; at 96×320 three loss scales compared on
+  downsampled images cost less than two upsampled ones and no longer hurt the near surfaces,
+  which is how the benchmark trains since 2026-12-18 (AbsRel lower, δ1 not higher).
 * Which of Table 2's and Table 5's claims reproduce in miniature is printed in section 5
   from the measured records, with the spread between seeds next to each gap: at this
   budget, one seed's difference is often smaller than the noise.
