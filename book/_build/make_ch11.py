@@ -333,10 +333,10 @@ difference in degree, not a collapse.
 How much SLAM adds depends on how good PoseNet is. The shipped corridor pair are 800-step runs.
 Trained longer on more layouts with the same objective (`scdepth-mini train --scene corridor
 --size 64x224 --preset cpu-small --steps 1200 --lr 5e-4 --train-sequences 20 --ema 0.99`, about
-8 minutes), the networks score AbsRel 0.123 on seed 1000 (chapter 09's benchmark recipe: 0.120),
+8 minutes), the networks score AbsRel 0.123 on seed 1000 (chapter 09's benchmark recipe at 64×224 that day: 0.120),
 and their PoseNet **alone** tracks the 300 frames of the SLAM benchmark's corridor video at 0.22 %
 Sim(3) ATE — better than the Pseudo-RGBD SLAM with their depth (0.47 % with the PoseNet prior,
-0.49 % with the motion model; with GT depth the SLAM reaches 0.27 %). The benchmark recipe's
+0.49 % with the motion model; with GT depth the SLAM reaches 0.27 %). That benchmark recipe's
 networks behave the same (0.28 % alone, 0.43 % SLAM). On this smooth synthetic drive, whose kind
 of motion every training layout shares, a well-trained PoseNet leaves the tracker little to
 correct, and the learned depth's own errors then cost more than BA recovers. On KITTI, PoseNet's
