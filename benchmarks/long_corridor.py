@@ -32,7 +32,9 @@ downsampled images (``--pyramid``, SfMLearner's way; the coarsest 24x80), for 80
 a step costs about 1.6x a 64x224 one of two upsampled scales, so 800 take about as long as
 1200 did. Probes (one thread, 2026-12-18, training seeds 0 / 1; seed 1000's AbsRel): the 64x224
 recipe 0.116 / 0.134; 1200 steps at 96x320 with two upsampled scales 0.109 / 0.104, with the
-pyramid 0.084 / 0.094; 800 pyramid steps 0.096 (seed 0); 700 upsampled-scale steps 0.157.
+pyramid 0.084 / 0.094; 800 pyramid steps 0.096 / 0.112 (three-video means 0.095 / 0.108, the
+64x224 recipe's 0.097 / 0.108: at 800 steps the gain is seed 1000's, the other two videos were
+worse); 700 upsampled-scale steps 0.157 (seed 0). Book chapter 9 weighs it.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;

@@ -627,7 +627,11 @@ away 0.019 (0.023 without the pyramid at this size). The car again comes out too
 (bias −0.21), so part of its lower AbsRel is the metric's asymmetry above, but its mean
 $|\\log(\\hat D s/D)|$ fell as well (0.34, against 0.47 and 0.39 without the pyramid), while
 the static pixels' stayed about where they were (0.084 against 0.079 and 0.081). 800 such
-steps take about as long as the 64×224 recipe's 1200 and gave 0.096 (training seed 0).
+steps take about as long as the 64×224 recipe's 1200 and gave 0.096 and 0.112, the three-video
+mean 0.095 and 0.108 (the 64×224 recipe: 0.097 and 0.108): better on seed 1000 for both
+training seeds, but on the other two videos worse (their mean about 0.094 and 0.107 against
+0.088 and 0.095). At this budget the change is a better score on the issue's video more than
+a better network; with 1200 steps it was better on all three.
 Since then the benchmark trains so (`--size 96x320 --num-scales 3 --pyramid --steps 800`; its
 line in the ladder's printout above and the plots of this section show that run). Set its
 figures against the last 64×224 run (2026-12-18, two threads: seed 1000 AbsRel 0.120, δ1
