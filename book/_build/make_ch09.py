@@ -414,7 +414,8 @@ budget cost.
 
 Up to 2026-12-18 the corridor benchmark (`benchmarks/long_corridor.py`, last line below) trained
 at 64×224, the ladder's size, and added three settings that are not the authors' and that
-each lowered the held-out error in short probes: **two loss scales** instead of one (the half-size depth map's error, upsampled,
+each lowered the held-out error in short probes: **two loss scales** instead of one (the
+half-size depth map's error, upsampled,
 moves whole 2×2 blocks at once: smoother gradients on low-texture walls, we suppose), and
 **PoseNet at its own learning rate** (`TrainConfig.pose_lr`, 4× the depth network's). A
 likely reason for the second: PoseNet's output is multiplied by 0.01, and Adam moves each
@@ -577,7 +578,8 @@ at 4 to 5 m. The reason is the width of the loss's basin, the right plot: with t
 and poses, the photometric error on a *parked* car's pixels within 4 m of the camera as its
 depth is scaled by $f$. At the training size, $f = 0.85$ or $1.2$ is already as bad as any
 wrong depth: at 64×224 a point 3 m ahead and 2 m to the side sits about 90 pixels from the
-image centre and moves $90 \\cdot 0.6/3 \\approx 18$ pixels between frames (at 96×320, 1.43× as many), so a 15 % depth error misplaces
+image centre and moves $90 \\cdot 0.6/3 \\approx 18$ pixels between frames (at 96×320, 1.43×
+as many), so a 15 % depth error misplaces
 its match by about 3 pixels, beyond the reach of a 3×3 SSIM window and of bilinear sampling's
 gradient. A network that starts with an almost constant depth starts such pixels far off,
 and no gradient leads them back. On images downsampled by 4 that error is under a pixel, and
@@ -630,8 +632,9 @@ the static pixels' stayed about where they were (0.084 against 0.079 and 0.081).
 steps take about as long as the 64×224 recipe's 1200 and gave 0.096 and 0.112, the three-video
 mean 0.095 and 0.108 (the 64×224 recipe: 0.097 and 0.108): better on seed 1000 for both
 training seeds, but on the other two videos worse (their mean about 0.094 and 0.107 against
-0.088 and 0.095). At this budget the change is a better score on the issue's video more than
-a better network; with 1200 steps it was better on all three.
+0.088 and 0.095; in the benchmark run itself, on two threads, slightly better: 0.088 against
+0.092). At this budget the gain is mostly seed 1000's, within the noise elsewhere; with 1200
+steps it was better on all three videos.
 Since then the benchmark trains so (`--size 96x320 --num-scales 3 --pyramid --steps 800`; its
 line in the ladder's printout above and the plots of this section show that run). Set its
 figures against the last 64×224 run (2026-12-18, two threads: seed 1000 AbsRel 0.120, δ1
