@@ -35,6 +35,10 @@ recipe 0.116 / 0.134; 1200 steps at 96x320 with two upsampled scales 0.109 / 0.1
 pyramid 0.084 / 0.094; 800 pyramid steps 0.096 / 0.112 (three-video means 0.095 / 0.108, the
 64x224 recipe's 0.097 / 0.108: at 800 steps the gain is seed 1000's, the other two videos were
 worse); 700 upsampled-scale steps 0.157 (seed 0). Book chapter 9 weighs it.
+``--init-depth`` (DepthNet's depth before training, ``TrainConfig.init_depth``; default about
+0.2) stays off: 0.545 moved the learned scale from about 40 to 20 m per unit and gave 0.096 on
+training seed 0 (0.108 with the heads' biases at 0) but 0.169 on seed 1; 1.3 left the depth
+almost flat (0.334; probes, one thread, 2026-12-18).
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
@@ -43,7 +47,7 @@ wide the loss's basin around the true depth is, ``where_the_error_sits``).
 Writes outputs/bench/corridor.json.
 Usage: python benchmarks/long_corridor.py [--steps 800] [--size 96x320] [--num-scales 3] [--no-pyramid]
                                           [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
-                                          [--ema 0.99]
+                                          [--ema 0.99] [--init-depth D]
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
 from __future__ import annotations
@@ -66,7 +70,8 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 
 def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
                  pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False,
-                 size: "tuple[int, int]" = (CORRIDOR["height"], CORRIDOR["width"])) -> "tuple[dict, dict]":
+                 size: "tuple[int, int]" = (CORRIDOR["height"], CORRIDOR["width"]),
+                 init_depth: "float | None" = None) -> "tuple[dict, dict]":
     """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
     AbsRel sits (``where_the_error_sits``). ``size``: (H, W) of training and of every held-out
     video (the same field of view at any size, ``scenes.intrinsics``)."""
@@ -75,7 +80,8 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
     from scdepth_mini.evaluate import evaluate_networks
     from scdepth_mini.train import TrainConfig, train
     cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "height": size[0], "width": size[1], "steps": steps,
-                                             "train_sequences": train_sequences, "lr": lr, "pose_lr": pose_lr, "ema": ema})
+                                             "train_sequences": train_sequences, "lr": lr, "pose_lr": pose_lr, "ema": ema,
+                                             "init_depth": init_depth})
     cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle, pyramid=pyramid))
     t0 = time.perf_counter()
     res = train(cfg, progress=True)
@@ -93,6 +99,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
                                 f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s){' (pyramid)' if pyramid else ''}, "
                                 f"pose cycle {pose_cycle}, "
                                 f"weight average {ema or 'off'}, "
+                                f"initial depth {init_depth or 'default'}, "
                                 f"batch {cfg.batch_size}, "
                                 f"{cfg.train_frames} frames from {train_sequences} layout(s)"}, where_the_error_sits(res, cfg)
 
@@ -140,10 +147,13 @@ def main(argv=None) -> None:
                          "release, which upsamples them: --no-pyramid)")
     ap.add_argument("--size", type=parse_size, metavar="HxW", default=(96, 320),
                     help="HxW of training and evaluation, multiples of 32 (the ablation and bounds: 64x224)")
+    ap.add_argument("--init-depth", type=float, default=None,
+                    help="DepthNet's depth at initialisation (TrainConfig.init_depth; not the release; 0: its default, about 0.2)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
-                                    args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid, args.size)
+                                    args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid, args.size,
+                                    args.init_depth or None)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

@@ -30,7 +30,7 @@ from scdepth_mini.geometry import inverse_pose
 from scdepth_mini.inference import predict_depths
 from scdepth_mini.objective import LossConfig, snippet_loss
 from scdepth_mini.metrics import depth_errors
-from scdepth_mini.models import DepthNet, PoseNet
+from scdepth_mini.models import DepthNet, PoseNet, depth_to_logit
 
 CHECKPOINT_VERSION = 1
 # where the warps' poses come from: PoseNet, or (a diagnostic, "what if ego-motion were perfect")
@@ -69,6 +69,7 @@ class TrainConfig:
     val_every: int = 100             # steps between validations (0: only at the end)
     checkpoint_every: int = 0        # steps between checkpoints (0: only at the end)
     ema: float = 0.0                 # decay of a moving average of the weights (0: off, as the authors)
+    init_depth: "float | None" = None  # NOT the release: DepthNet's depth at initialisation (None: ≈ 0.2)
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
     workers: int = 0                 # processes reading and augmenting snippets ahead (0: this one; same results)
@@ -92,6 +93,8 @@ class TrainConfig:
                 raise ValueError(f"TrainConfig.{name}: expected a positive float, got {value!r}")
         if not (isinstance(self.ema, float) and 0.0 <= self.ema < 1.0):
             raise ValueError(f"TrainConfig.ema: expected a float in [0, 1) (0: no weight average), got {self.ema!r}")
+        if self.init_depth is not None:
+            depth_to_logit(self.init_depth, name="TrainConfig.init_depth")
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:
@@ -151,9 +154,10 @@ class TrainResult:
 
 
 def build_networks(cfg: TrainConfig, device: torch.device) -> tuple[DepthNet, PoseNet]:
-    """Fresh networks for ``cfg``, initialised from ``cfg.seed``."""
+    """Fresh networks for ``cfg``, initialised from ``cfg.seed`` (DepthNet's disparity biases
+    from ``cfg.init_depth`` when it is set)."""
     torch.manual_seed(cfg.seed)
-    return (DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales).to(device),
+    return (DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales, init_depth=cfg.init_depth).to(device),
             PoseNet(cfg.pose_encoder).to(device))
 
 

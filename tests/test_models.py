@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from scdepth_mini.models import (
-    DepthNet, DispDecoder, PoseNet, ResNetEncoder, count_parameters, disp_to_depth,
+    DepthNet, DispDecoder, PoseNet, ResNetEncoder, count_parameters, depth_to_logit, disp_to_depth,
     load_torchvision_state_dict,
 )
 
@@ -179,6 +179,40 @@ def test_depth_net_shape_and_range():
     depth = DepthNet("resnet18")(torch.randn(2, 3, 64, 96))
     assert depth.shape == (2, 1, 64, 96)
     assert torch.isfinite(depth).all() and depth.min() >= MIN_DEPTH and depth.max() <= MAX_DEPTH
+
+
+@pytest.mark.parametrize("depth", [0.1, 0.2, 1 / 5.01, 0.55, 3.0, 99.0])
+def test_depth_to_logit_inverts_disp_to_depth(depth):
+    logit = depth_to_logit(depth)
+    assert disp_to_depth(torch.sigmoid(torch.tensor(logit, dtype=torch.float64))).item() == pytest.approx(depth, rel=1e-9)
+    if depth == 1 / 5.01:  # a sigmoid of one half
+        assert logit == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("bad", [0.0999, 1 / 10.01, 0.05, 100.0, 150.0, -1.0, True, "1"])
+def test_init_depth_outside_the_range_is_a_clear_error(bad):
+    with pytest.raises(ValueError, match=r"init_depth: expected a number strictly between 0.0999 and 100 .*got"):
+        DepthNet("tiny", init_depth=bad)
+
+
+@pytest.mark.parametrize("num_scales", [1, 3])
+def test_init_depth_sets_every_head_and_nothing_else(num_scales):
+    """With the heads' weights zeroed, every pixel of every scale is init_depth; every other
+    parameter is the one the same seed gives without init_depth (the default initialisation)."""
+    torch.manual_seed(0)
+    plain = DepthNet("tiny", num_scales=num_scales)
+    torch.manual_seed(0)
+    net = DepthNet("tiny", num_scales=num_scales, init_depth=0.55)
+    heads = {f"decoder.convs.dispconv_{s}.1.bias" for s in range(num_scales)}
+    a, b = plain.state_dict(), net.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a if k not in heads)
+    assert all(not torch.equal(a[k], b[k]) for k in heads)
+    with torch.no_grad():
+        for s in range(num_scales):
+            net.decoder.convs[f"dispconv_{s}"][1].weight.zero_()
+    out = net.eval()(torch.randn(2, 3, 64, 96))
+    for d in (out if isinstance(out, list) else [out]):
+        assert torch.allclose(d, torch.full_like(d, 0.55), rtol=1e-5)
 
 
 @pytest.mark.parametrize("num_scales", [2, 4])

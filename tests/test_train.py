@@ -136,6 +136,23 @@ def test_pose_lr_sets_posenet_step_size():
     assert largest_moves(tiny(steps=1, lr=1e-4)) == pytest.approx([1e-4, 1e-4], rel=1e-3)
 
 
+def test_init_depth_reaches_the_networks_and_the_checkpoint(tmp_path):
+    """TrainConfig.init_depth sets the fresh DepthNet's disparity biases (models.depth_to_logit);
+    out of range it is a clear error naming the field; the CLI's --init-depth lands in the
+    checkpoint's config."""
+    from scdepth_mini import cli
+    from scdepth_mini.models import depth_to_logit
+    from scdepth_mini.train import build_networks
+    depth_net, _ = build_networks(tiny(init_depth=0.55), torch.device("cpu"))
+    assert depth_net.decoder.convs["dispconv_0"][1].bias.item() == pytest.approx(depth_to_logit(0.55), rel=1e-6)
+    for bad in (0.05, 100.0, 0):
+        with pytest.raises(ValueError, match=f"TrainConfig.init_depth: expected a number strictly between .*got {bad}"):
+            tiny(init_depth=bad)
+    assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
+                     "--init-depth", "0.55"]) == 0
+    assert load_checkpoint(tmp_path / "last.pt")[2].init_depth == 0.55
+
+
 def test_resume_splits_a_one_group_optimizer_state():
     """A checkpoint's Adam state from before PoseNet had its own group (one group over DepthNet's
     then PoseNet's parameters) loads into the two-group optimiser: the same moments per

@@ -648,6 +648,29 @@ seed 1000's AbsRel 0.071, of which the car 0.015, static 5 to 10 m 0.024, 10 to 
 20 to 40 m 0.007 and beyond 40 m 0.005. Set against the table above, self-supervision loses
 almost nothing on the near static surfaces, about 0.02 on those beyond 10 m, and about 0.03
 on the car: the two obstacles between this recipe and the issue's 0.08.
+
+**Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
+than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one
+thread, the disparity heads' biases at 0; a probe, 2026-12-18), 11.6 % of seed 1000's pixels
+within 80 m were (no crop): 5.4 points of them static surfaces 40 to 80 m away, where 58 % of
+the pixels fail and every one of them is predicted *too near*; 2.3 points at 10 to 20 m; 2.1
+points on the car, half of whose pixels fail. The network's depth in its own units tells part
+of the story. An untrained DepthNet predicts about 0.2 everywhere (chapter 6), and monocular
+training keeps roughly the scale it starts at: the median scale (metres per unit) came out near
+40, the surfaces 5 to 10 m away at 0.19 units and the car's pixels within 5 m at 0.125, close
+to the sigmoid's floor of 0.0999: at that scale the network cannot represent anything nearer
+than about 4 m. Starting higher moves the scale (`TrainConfig(init_depth=…)`, which sets the
+disparity heads' biases; not in the release). With `init_depth=0.545` (a bias of −1.5) the
+scale came out near 20, the car's pixels within 5 m at 0.22 against 0.36 for 5 to 10 m, the far
+surfaces failing δ1 at 31 % instead of 58 %, seed 1000's AbsRel 0.096 and δ1 0.893 against
+0.108 and 0.877 for the same run with those biases at 0, the default's centre (the split and
+the scale quoted above are that run's; with PyTorch's own small random biases the probe above
+gave 0.096: a gain of the size of the noise). On training seed 1 the same setting gave 0.169
+(0.112 in the default's probe above), with a depth range of only 0.33 to 1.7 units, and
+`init_depth=1.3` (−2.5) left the network almost flat (0.81 to 1.36 units; AbsRel 0.334 on
+training seed 0). A network that starts further away learns its structure more slowly, and at
+this budget that costs more than the room it gains near the camera; the benchmark keeps the
+default.
 """)
 
 code("""

@@ -3,9 +3,9 @@
 ``DepthNet(encoder)(img)`` -> depth (B,1,H,W) in [1/10.01, 100];
 ``PoseNet(encoder)(img_tgt, img_src)`` -> pose_vec (B,6) of ``T_src_tgt``.
 """
-from scdepth_mini.models.depth_net import DepthNet, DispDecoder, disp_to_depth
+from scdepth_mini.models.depth_net import DepthNet, DispDecoder, depth_to_logit, disp_to_depth
 from scdepth_mini.models.pose_net import PoseDecoder, PoseNet
 from scdepth_mini.models.resnet import ResNetEncoder, count_parameters, load_torchvision_state_dict
 
 __all__ = ["DepthNet", "DispDecoder", "PoseDecoder", "PoseNet", "ResNetEncoder",
-           "count_parameters", "disp_to_depth", "load_torchvision_state_dict"]
+           "count_parameters", "depth_to_logit", "disp_to_depth", "load_torchvision_state_dict"]

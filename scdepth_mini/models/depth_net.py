@@ -38,6 +38,20 @@ def disp_to_depth(disp: torch.Tensor, alpha: float = DISP_ALPHA, beta: float = D
     return 1.0 / (alpha * disp + beta)
 
 
+def depth_to_logit(depth: float, alpha: float = DISP_ALPHA, beta: float = DISP_BETA, name: str = "init_depth") -> float:
+    """The sigmoid input that :func:`disp_to_depth` turns into ``depth`` (the inverse map).
+
+    ``depth`` must lie strictly inside (1/(alpha+beta), 1/beta) = (0.0999, 100): the ends
+    need an infinite logit. ``depth_to_logit(1 / (alpha / 2 + beta))`` is 0 (a sigmoid of 0.5).
+    """
+    lo, hi = 1.0 / (alpha + beta), 1.0 / beta
+    if isinstance(depth, bool) or not isinstance(depth, (int, float)) or not lo < depth < hi:
+        raise ValueError(f"{name}: expected a number strictly between {lo:.4g} and {hi:.4g} "
+                         f"(the depth range of 1/({alpha:g}·sigmoid + {beta:g})), got {depth!r}")
+    x = (1.0 / depth - beta) / alpha  # the sigmoid's value, in (0, 1)
+    return float(torch.logit(torch.tensor(x, dtype=torch.float64)))
+
+
 def conv_block(cin: int, cout: int) -> nn.Sequential:
     """ConvBlock: reflection pad 1 + 3×3 conv (with bias) + ELU; (B,cin,H,W) -> (B,cout,H,W)."""
     return nn.Sequential(nn.ReflectionPad2d(1), nn.Conv2d(cin, cout, 3), nn.ELU(inplace=True))
@@ -95,6 +109,12 @@ class DepthNet(nn.Module):
             multi-scale ablation).
         pretrained_state_dict: optional torchvision ResNet ``state_dict`` or ``.pth`` path
             for the encoder (see :func:`load_torchvision_state_dict`); nothing is downloaded.
+        init_depth: NOT the release: the depth an untrained network predicts about
+            everywhere, set through the disparity heads' biases (:func:`depth_to_logit`;
+            their weights keep PyTorch's initialisation). None (the release): the biases'
+            default initialisation, a sigmoid near 0.5, a depth near 0.2. Monocular training
+            keeps roughly the scale it starts at, so this chooses where in [0.0999, 100]
+            the scene's depths end up (book chapter 9).
 
     ``forward(img)``: img (B,3,H,W), the normalised image ``(x - 0.45) / 0.225`` with x in
     [0, 1], H and W divisible by 32. Returns depth (B,1,H,W) in [1/10.01, 100] when
@@ -102,7 +122,8 @@ class DepthNet(nn.Module):
     """
 
     def __init__(self, encoder: str = "resnet18", num_scales: int = 1,
-                 pretrained_state_dict: "Mapping[str, torch.Tensor] | str | os.PathLike | None" = None):
+                 pretrained_state_dict: "Mapping[str, torch.Tensor] | str | os.PathLike | None" = None,
+                 init_depth: "float | None" = None):
         super().__init__()
         validate.choice("num_scales", num_scales, list(range(1, MAX_SCALES + 1)))
         self.num_scales = num_scales
@@ -111,6 +132,11 @@ class DepthNet(nn.Module):
             load_torchvision_state_dict(self.encoder, pretrained_state_dict)
         self.decoder = DispDecoder(self.encoder.num_ch_enc, num_scales,
                                    NUM_CH_DEC_TINY if encoder == "tiny" else NUM_CH_DEC)
+        if init_depth is not None:
+            bias = depth_to_logit(init_depth)
+            with torch.no_grad():
+                for s in range(num_scales):
+                    self.decoder.convs[f"dispconv_{s}"][1].bias.fill_(bias)
 
     def forward(self, img: torch.Tensor) -> "torch.Tensor | list[torch.Tensor]":
         check_divisible("img", img, channels=3)
