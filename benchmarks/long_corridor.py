@@ -39,6 +39,9 @@ worse); 700 upsampled-scale steps 0.157 (seed 0). Book chapter 9 weighs it.
 0.2) stays off: 0.545 moved the learned scale from about 40 to 20 m per unit and gave 0.096 on
 training seed 0 (0.108 with the heads' biases at 0) but 0.169 on seed 1; 1.3 left the depth
 almost flat (0.334; probes, one thread, 2026-12-18).
+Without the auto-mask M_a (not yet the recipe: one probe per seed, on a machine at half the usual
+speed) seed 1000's δ1 rose on both training seeds (0.908 / 0.886; the recipe 0.877 on seed 0 with
+the heads' biases at 0, 0.881 in the benchmark run), AbsRel within the noise (0.099 / 0.122).
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;

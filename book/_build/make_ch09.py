@@ -671,6 +671,22 @@ gave 0.096: a gain of the size of the noise). On training seed 1 the same settin
 training seed 0). A network that starts further away learns its structure more slowly, and at
 this budget that costs more than the room it gains near the camera; the benchmark keeps the
 default.
+
+**Without the auto-mask.** The far surfaces are also where $M_a$ is busiest: it drops the
+pixels whose error is no lower after the warp than without it, and beyond 40 m, where a frame
+moves them by a fraction of a pixel, that is a quarter of them (measured at 64×224, above).
+Those pixels then learn only from the smoothness term, which pulls them towards their nearer
+neighbours. At 64×224 dropping $M_a$ moved AbsRel within the noise; δ1 tells more. Trained
+without it (the 96×320 pyramid recipe, 800 steps, one thread, training seeds 0 and 1; probes,
+2026-12-18), seed 1000's AbsRel was 0.099 and 0.122 and δ1 0.908 and 0.886; the three-video
+means 0.092 and 0.108, δ1 0.907 and 0.899 (with $M_a$: 0.108 and δ1 0.877, three-video 0.104
+and 0.877 on training seed 0 with the heads' biases at 0; the benchmark run 0.099 and 0.881,
+three-video δ1 0.887). The far surfaces failing δ1 fell from 58 % to 23 % and 19 %, those at 10
+to 20 m from 8 % to 4 % and 6 %; the car's rose from 51 % to 68 % and 69 %, mostly too far. So
+$M_a$ costs this scene more pixels far away than it saves on the car: δ1 rose on both seeds,
+AbsRel stayed within the noise. It is one probe per seed and not yet the benchmark's recipe:
+the benchmark has to be run on a machine of the usual speed to say what the 10-minute budget
+allows (this day's machine ran the step at half the speed of the morning's).
 """)
 
 code("""
