@@ -50,7 +50,7 @@ wide the loss's basin around the true depth is, ``where_the_error_sits``).
 Writes outputs/bench/corridor.json.
 Usage: python benchmarks/long_corridor.py [--steps 800] [--size 96x320] [--num-scales 3] [--no-pyramid]
                                           [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
-                                          [--ema 0.99] [--init-depth D]
+                                          [--ema 0.99] [--init-depth D] [--no-auto-mask]
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
 from __future__ import annotations
@@ -74,7 +74,7 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
                  pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False,
                  size: "tuple[int, int]" = (CORRIDOR["height"], CORRIDOR["width"]),
-                 init_depth: "float | None" = None) -> "tuple[dict, dict]":
+                 init_depth: "float | None" = None, auto_mask: bool = True) -> "tuple[dict, dict]":
     """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
     AbsRel sits (``where_the_error_sits``). ``size``: (H, W) of training and of every held-out
     video (the same field of view at any size, ``scenes.intrinsics``)."""
@@ -85,7 +85,8 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
     cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "height": size[0], "width": size[1], "steps": steps,
                                              "train_sequences": train_sequences, "lr": lr, "pose_lr": pose_lr, "ema": ema,
                                              "init_depth": init_depth})
-    cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle, pyramid=pyramid))
+    cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle, pyramid=pyramid,
+                                          use_auto_mask=auto_mask))
     t0 = time.perf_counter()
     res = train(cfg, progress=True)
     ev = evaluate_networks(res.depth_net, res.pose_net, cfg, frames=40, seed=1000)
@@ -103,6 +104,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
                                 f"pose cycle {pose_cycle}, "
                                 f"weight average {ema or 'off'}, "
                                 f"initial depth {init_depth or 'default'}, "
+                                f"{'' if auto_mask else 'no auto-mask, '}"
                                 f"batch {cfg.batch_size}, "
                                 f"{cfg.train_frames} frames from {train_sequences} layout(s)"}, where_the_error_sits(res, cfg)
 
@@ -152,11 +154,13 @@ def main(argv=None) -> None:
                     help="HxW of training and evaluation, multiples of 32 (the ablation and bounds: 64x224)")
     ap.add_argument("--init-depth", type=float, default=None,
                     help="DepthNet's depth at initialisation (TrainConfig.init_depth; not the release; 0: its default, about 0.2)")
+    ap.add_argument("--auto-mask", action=argparse.BooleanOptionalAction, default=True,
+                    help="the auto-mask M_a (Eq. 8; --no-auto-mask: off, see book chapter 9)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
                                     args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid, args.size,
-                                    args.init_depth or None)
+                                    args.init_depth or None, args.auto_mask)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

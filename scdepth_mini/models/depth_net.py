@@ -42,7 +42,8 @@ def depth_to_logit(depth: float, alpha: float = DISP_ALPHA, beta: float = DISP_B
     """The sigmoid input that :func:`disp_to_depth` turns into ``depth`` (the inverse map).
 
     ``depth`` must lie strictly inside (1/(alpha+beta), 1/beta) = (0.0999, 100): the ends
-    need an infinite logit. ``depth_to_logit(1 / (alpha / 2 + beta))`` is 0 (a sigmoid of 0.5).
+    need an infinite logit (else a ValueError naming ``name``, the caller's argument).
+    ``depth_to_logit(1 / (alpha / 2 + beta))`` is 0 (a sigmoid of 0.5).
     """
     lo, hi = 1.0 / (alpha + beta), 1.0 / beta
     if isinstance(depth, bool) or not isinstance(depth, (int, float)) or not lo < depth < hi:
