@@ -103,7 +103,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
                                 f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s){' (pyramid)' if pyramid else ''}, "
                                 f"pose cycle {pose_cycle}, "
                                 f"weight average {ema or 'off'}, "
-                                f"initial depth {init_depth or 'default'}, "
+                                f"initial depth {'default' if init_depth is None else init_depth}, "
                                 f"{'' if auto_mask else 'no auto-mask, '}"
                                 f"batch {cfg.batch_size}, "
                                 f"{cfg.train_frames} frames from {train_sequences} layout(s)"}, where_the_error_sits(res, cfg)
@@ -153,14 +153,14 @@ def main(argv=None) -> None:
     ap.add_argument("--size", type=parse_size, metavar="HxW", default=(96, 320),
                     help="HxW of training and evaluation, multiples of 32 (the ablation and bounds: 64x224)")
     ap.add_argument("--init-depth", type=float, default=None,
-                    help="DepthNet's depth at initialisation (TrainConfig.init_depth; not the release; 0: its default, about 0.2)")
+                    help="DepthNet's depth at initialisation (TrainConfig.init_depth; not the release; default: about 0.2)")
     ap.add_argument("--auto-mask", action=argparse.BooleanOptionalAction, default=True,
                     help="the auto-mask M_a (Eq. 8; --no-auto-mask: off, see book chapter 9)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
                                     args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid, args.size,
-                                    args.init_depth or None, args.auto_mask)
+                                    args.init_depth, args.auto_mask)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

@@ -8,6 +8,7 @@ Depth = 1 / (10·sigmoid + 0.01) ∈ [1/10.01, 100] (§1).
 """
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 
@@ -50,7 +51,7 @@ def depth_to_logit(depth: float, alpha: float = DISP_ALPHA, beta: float = DISP_B
         raise ValueError(f"{name}: expected a number strictly between {lo:.4g} and {hi:.4g} "
                          f"(the depth range of 1/({alpha:g}·sigmoid + {beta:g})), got {depth!r}")
     x = (1.0 / depth - beta) / alpha  # the sigmoid's value, in (0, 1)
-    return float(torch.logit(torch.tensor(x, dtype=torch.float64)))
+    return math.log(x / (1.0 - x))
 
 
 def conv_block(cin: int, cout: int) -> nn.Sequential:
