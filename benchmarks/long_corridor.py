@@ -39,9 +39,15 @@ worse); 700 upsampled-scale steps 0.157 (seed 0). Book chapter 9 weighs it.
 0.2) stays off: 0.545 moved the learned scale from about 40 to 20 m per unit and gave 0.096 on
 training seed 0 (0.108 with the heads' biases at 0) but 0.169 on seed 1; 1.3 left the depth
 almost flat (0.334; probes, one thread, 2026-12-18).
-Without the auto-mask M_a (not yet the recipe: one probe per seed, on a machine at half the usual
-speed) seed 1000's δ1 rose on both training seeds (0.908 / 0.886; the recipe 0.877 on seed 0 with
-the heads' biases at 0, 0.881 in the benchmark run), AbsRel within the noise (0.099 / 0.122).
+A fifth, against the release: no auto-mask M_a (``--auto-mask`` turns it back on). In probes
+(one thread, 2026-12-18, training seeds 0 / 1) seed 1000's δ1 rose on both seeds (0.908 / 0.886;
+with M_a 0.877 on seed 0 with the heads' biases at 0), AbsRel within the noise (0.099 / 0.122);
+in the benchmark run itself (two threads, training seed 0; with M_a → without) seed 1000 AbsRel
+0.0986 → 0.1004, δ1 0.881 → 0.905, scale std 0.031 → 0.026, fitness 0.646 → 0.671; the
+three-video means 0.092 / 0.887 → 0.095 / 0.902; the 200-frame means 0.081 / 0.909 → 0.077 /
+0.934. Neither a cosine decay of both learning rates (seed 1000 0.121 / 0.124, δ1 0.878 / 0.884)
+nor a depth learning rate of 1e-3 (0.107 / 0.121, δ1 0.902 / 0.876) did better (probes without
+M_a, one thread, 2026-12-18, training seeds 0 / 1; 800 steps).
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
@@ -50,7 +56,7 @@ wide the loss's basin around the true depth is, ``where_the_error_sits``).
 Writes outputs/bench/corridor.json.
 Usage: python benchmarks/long_corridor.py [--steps 800] [--size 96x320] [--num-scales 3] [--no-pyramid]
                                           [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
-                                          [--ema 0.99] [--init-depth D] [--no-auto-mask]
+                                          [--ema 0.99] [--init-depth D] [--auto-mask]
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
 from __future__ import annotations
@@ -74,7 +80,7 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
                  pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False,
                  size: "tuple[int, int]" = (CORRIDOR["height"], CORRIDOR["width"]),
-                 init_depth: "float | None" = None, auto_mask: bool = True) -> "tuple[dict, dict]":
+                 init_depth: "float | None" = None, auto_mask: bool = False) -> "tuple[dict, dict]":
     """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
     AbsRel sits (``where_the_error_sits``). ``size``: (H, W) of training and of every held-out
     video (the same field of view at any size, ``scenes.intrinsics``)."""
@@ -154,8 +160,8 @@ def main(argv=None) -> None:
                     help="HxW of training and evaluation, multiples of 32 (the ablation and bounds: 64x224)")
     ap.add_argument("--init-depth", type=float, default=None,
                     help="DepthNet's depth at initialisation (TrainConfig.init_depth; not the release; default: about 0.2)")
-    ap.add_argument("--auto-mask", action=argparse.BooleanOptionalAction, default=True,
-                    help="the auto-mask M_a (Eq. 8; --no-auto-mask: off, see book chapter 9)")
+    ap.add_argument("--auto-mask", action=argparse.BooleanOptionalAction, default=False,
+                    help="the auto-mask M_a (Eq. 8; off by default, against the release: book chapter 9)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,

@@ -46,7 +46,7 @@ COMMON = "--preset cpu-small --steps 800 --seed 0"
 #   0.49 %, AbsRel 0.1233;
 # - long_corridor.py's recipe of that day (also two loss scales, PoseNet lr 2e-3, pose cycle 0.5;
 #   64x224, 1200 steps): alone 0.28 %, SLAM 0.43 % / 0.39 %, AbsRel 0.1203 (no L_G: 0.1358).
-#   Its 96x320 pyramid recipe since (AbsRel 0.0986) was not tried here.
+#   Its 96x320 pyramid recipes since (AbsRel 0.0986; without the auto-mask 0.1004) were not tried here.
 # Chapter 11 says so; which networks the course should ship is open (issue 3's notes).
 CORRIDOR = f"--scene corridor --size 64x224 {COMMON} --lr 5e-4"
 ROOM = f"--scene room --size 128x160 {COMMON} --lr 1e-4 --offset 6 --rectify gt"

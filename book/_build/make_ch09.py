@@ -428,7 +428,8 @@ time. A plausible reading: the photometric loss alone lets each direction settle
 error, and the cycle makes the two directions share one estimate, which the depth network
 then has to agree with from both sides. Since 2026-12-18 the benchmark trains at 96×320 with
 three scales compared on downsampled images instead of two upsampled ones (the next section
-says why); PoseNet's learning rate and the pose cycle stay. Its settings are printed with its
+says why), and since the end of that day without the auto-mask $M_a$ (the end of that
+section); PoseNet's learning rate and the pose cycle stay. Its settings are printed with its
 figures.
 
 How far one run's figure can be trusted: training is chaotic in the floating-point sense.
@@ -569,8 +570,8 @@ Why *too far*, though, when the loss's minimum is nearer? The left one of the tw
 the table splits the car's bias by its true distance. For the 64×224 benchmark's network it was
 small beyond 8 m and grew steadily as the car came close, to about +0.85 (2.3× too far) within
 3 m; that network never put the car nearer than about 5 m, the nearest static surface it sees.
-(The current run, with the pyramid below, is too near from about 4 m on and still too far
-within 3 m: the plot.) It is not the car's motion. Two probes
+(The runs with the pyramid below are too near from about 5 m on and still too far within 3 to
+4 m: the plot shows the current one's.) It is not the car's motion. Two probes
 (the recipe, 1200 steps, one thread, training seed 0, 2026-12-18) trained on the same layouts
 with the left-lane car **parked** in every training video, or with **no** car at all; scored
 on seed 1000 with its car parked, they still put it +0.94 and +0.90 too far within 3 m, +0.39
@@ -635,11 +636,10 @@ training seeds, but on the other two videos worse (their mean about 0.094 and 0.
 0.088 and 0.095; in the benchmark run itself, on two threads, slightly better: 0.088 against
 0.092). At this budget the gain is mostly seed 1000's, within the noise elsewhere; with 1200
 steps it was better on all three videos.
-Since then the benchmark trains so (`--size 96x320 --num-scales 3 --pyramid --steps 800`; its
-line in the ladder's printout above and the plots of this section show that run). Set its
-figures against the last 64×224 run (2026-12-18, two threads: seed 1000 AbsRel 0.120, δ1
-0.880; the 200-frame videos 0.081 and 0.928): AbsRel fell, δ1 did not rise, and on the long
-videos δ1 fell. Fewer pixels are badly off, but no more of them are within 25 % of the truth,
+Since then the benchmark trains so (`--size 96x320 --num-scales 3 --pyramid --steps 800`).
+Its run (2026-12-18, two threads) against the last 64×224 run: seed 1000 AbsRel 0.120 →
+0.099, δ1 0.880 → 0.881; the 200-frame videos 0.081 → 0.081, δ1 0.928 → 0.909: AbsRel fell,
+δ1 did not rise, and on the long videos δ1 fell. Fewer pixels are badly off, but no more of them are within 25 % of the truth,
 and δ1 stays well short of the issue's 0.93.
 
 For scale, the same split of the same network trained on the **true** depth (Eigen's loss at
@@ -684,9 +684,22 @@ and 0.877 on training seed 0 with the heads' biases at 0; the benchmark run 0.09
 three-video δ1 0.887). The far surfaces failing δ1 fell from 58 % to 23 % and 19 %, those at 10
 to 20 m from 8 % to 4 % and 6 %; the car's rose from 51 % to 68 % and 69 %, mostly too far. So
 $M_a$ costs this scene more pixels far away than it saves on the car: δ1 rose on both seeds,
-AbsRel stayed within the noise. It is one probe per seed and not yet the benchmark's recipe:
-the benchmark has to be run on a machine of the usual speed to say what the 10-minute budget
-allows (this day's machine ran the step at half the speed of the morning's).
+AbsRel stayed within the noise. The benchmark run itself agrees (two threads, training seed 0,
+2026-12-18; with $M_a$ → without): seed 1000 AbsRel 0.0986 → 0.1004, δ1 0.881 → 0.905,
+the per-frame scale ratios' std 0.031 → 0.026, Table 5's fitness 0.646 → 0.671; the
+three-video means 0.092 → 0.095, δ1 0.887 → 0.902; over 200 frames 0.081 → 0.077, δ1 0.909 →
+0.934. Every static depth range's part of seed 1000's AbsRel fell (5 to 10 m 0.027 → 0.024,
+beyond 40 m 0.009 → 0.007), the car's rose (0.026 → 0.035): within 3 m it now comes out
+more than twice too far (bias +0.82; +0.44 at 3 to 4 m), where the sigmoid's floor sits at this
+scale (the paragraph before). So the benchmark now trains without $M_a$
+(`long_corridor.py --auto-mask` brings it back); the printouts and plots of this section show
+that run. Its 10-minute figure could not be checked that day: the machine ran at 0.61 steps
+per second, against the 1.59 of the morning's run with $M_a$ (the printed minutes are that
+slow day's). Two other ways to spend the same 800 steps better did not help (probes without
+$M_a$, one thread, training seeds 0 and 1): a cosine decay of both learning rates to zero gave
+seed 1000 0.121 and 0.124, δ1 0.878 and 0.884; a depth learning rate of 1e-3 0.107 and 0.121,
+δ1 0.902 and 0.876. The target is still 0.08 and 0.93; over 200 frames, where the car is in
+view in a tenth of them, the run is within both.
 """)
 
 code("""
