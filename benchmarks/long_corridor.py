@@ -46,8 +46,9 @@ in the benchmark run itself (two threads, training seed 0; with M_a → without)
 0.0986 → 0.1004, δ1 0.881 → 0.905, scale std 0.031 → 0.026, fitness 0.646 → 0.671; the
 three-video means 0.092 / 0.887 → 0.095 / 0.902; the 200-frame means 0.081 / 0.909 → 0.077 /
 0.934. Neither a cosine decay of both learning rates (seed 1000 0.121 / 0.124, δ1 0.878 / 0.884)
-nor a depth learning rate of 1e-3 (0.107 / 0.121, δ1 0.902 / 0.876) did better (probes without
-M_a, one thread, 2026-12-18, training seeds 0 / 1; 800 steps).
+nor a depth learning rate of 1e-3 (0.107 / 0.121, δ1 0.902 / 0.876) nor ``--init-depth 0.33``
+(0.115 / 0.117, δ1 0.891 / 0.897) did better (probes without M_a, one thread, 2026-12-18,
+training seeds 0 / 1; 800 steps).
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;

@@ -690,8 +690,10 @@ the per-frame scale ratios' std 0.031 → 0.026, Table 5's fitness 0.646 → 0.6
 three-video means 0.092 → 0.095, δ1 0.887 → 0.902; over 200 frames 0.081 → 0.077, δ1 0.909 →
 0.934. Every static depth range's part of seed 1000's AbsRel fell (5 to 10 m 0.027 → 0.024,
 beyond 40 m 0.009 → 0.007), the car's rose (0.026 → 0.035): within 3 m it now comes out
-more than twice too far (bias +0.82; +0.44 at 3 to 4 m), where the sigmoid's floor sits at this
-scale (the paragraph before). So the benchmark now trains without $M_a$
+more than twice too far (bias +0.82; +0.44 at 3 to 4 m). That is not just the sigmoid's floor
+of the paragraph before: started at `init_depth=0.33`, which leaves more room below the learned
+scale, the car's pixels still failed δ1 at 66 % and 65 %, mostly too far (probes without $M_a$,
+training seeds 0 and 1; seed 1000 AbsRel 0.115 and 0.117, δ1 0.891 and 0.897). So the benchmark now trains without $M_a$
 (`long_corridor.py --auto-mask` brings it back); the printouts and plots of this section show
 that run. Its 10-minute figure could not be checked that day: the machine ran at 0.61 steps
 per second, against the 1.59 of the morning's run with $M_a$ (the printed minutes are that
