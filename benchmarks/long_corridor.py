@@ -48,7 +48,12 @@ three-video means 0.092 / 0.887 → 0.095 / 0.902; the 200-frame means 0.081 / 0
 0.934. Neither a cosine decay of both learning rates (seed 1000 0.121 / 0.124, δ1 0.878 / 0.884)
 nor a depth learning rate of 1e-3 (0.107 / 0.121, δ1 0.902 / 0.876) nor ``--init-depth 0.33``
 (0.115 / 0.117, δ1 0.891 / 0.897) did better (probes without M_a, one thread, 2026-12-18,
-training seeds 0 / 1; 800 steps).
+training seeds 0 / 1; 800 steps). Nor did 500 steps of batch 8 (training seed 0: 0.106, δ1 0.882;
+about the recipe's time) or the car parked in every second training layout (0.113 / 0.118, δ1
+0.901 / 0.893; the car still fails δ1, every failing pixel too far). 1500 steps of batch 2
+(``--batch-size 2 --steps 1500``; about the recipe's time: a step of 2 costs 0.54x one of 4)
+lowered AbsRel on both seeds (0.097 / 0.105, three-video means 0.088 / 0.100 against 0.092 /
+0.108), δ1 mixed (0.900 / 0.901); not yet run by this benchmark.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
@@ -57,7 +62,7 @@ wide the loss's basin around the true depth is, ``where_the_error_sits``).
 Writes outputs/bench/corridor.json.
 Usage: python benchmarks/long_corridor.py [--steps 800] [--size 96x320] [--num-scales 3] [--no-pyramid]
                                           [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
-                                          [--ema 0.99] [--init-depth D] [--auto-mask]
+                                          [--ema 0.99] [--init-depth D] [--auto-mask] [--batch-size 4]
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
 from __future__ import annotations
@@ -81,7 +86,8 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
                  pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False,
                  size: "tuple[int, int]" = (CORRIDOR["height"], CORRIDOR["width"]),
-                 init_depth: "float | None" = None, auto_mask: bool = False) -> "tuple[dict, dict]":
+                 init_depth: "float | None" = None, auto_mask: bool = False,
+                 batch_size: int = CORRIDOR["batch_size"]) -> "tuple[dict, dict]":
     """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
     AbsRel sits (``where_the_error_sits``). ``size``: (H, W) of training and of every held-out
     video (the same field of view at any size, ``scenes.intrinsics``)."""
@@ -91,7 +97,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
     from scdepth_mini.train import TrainConfig, train
     cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "height": size[0], "width": size[1], "steps": steps,
                                              "train_sequences": train_sequences, "lr": lr, "pose_lr": pose_lr, "ema": ema,
-                                             "init_depth": init_depth})
+                                             "init_depth": init_depth, "batch_size": batch_size})
     cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle, pyramid=pyramid,
                                           use_auto_mask=auto_mask))
     t0 = time.perf_counter()
@@ -163,11 +169,12 @@ def main(argv=None) -> None:
                     help="DepthNet's depth at initialisation (TrainConfig.init_depth; not the release; default: about 0.2)")
     ap.add_argument("--auto-mask", action=argparse.BooleanOptionalAction, default=False,
                     help="the auto-mask M_a (Eq. 8; off by default, against the release: book chapter 9)")
+    ap.add_argument("--batch-size", type=int, default=CORRIDOR["batch_size"], help="snippets per step")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
                                     args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid, args.size,
-                                    args.init_depth, args.auto_mask)
+                                    args.init_depth, args.auto_mask, args.batch_size)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

@@ -702,6 +702,24 @@ $M_a$, one thread, training seeds 0 and 1): a cosine decay of both learning rate
 seed 1000 0.121 and 0.124, δ1 0.878 and 0.884; a depth learning rate of 1e-3 0.107 and 0.121,
 δ1 0.902 and 0.876. The target is still 0.08 and 0.93; over 200 frames, where the car is in
 view in a tenth of them, the run is within both.
+
+Three more ways to spend the same budget (probes without $M_a$, one thread, 2026-12-18; seed
+1000's AbsRel and δ1, then the three-video mean; the recipe itself gave 0.099, 0.908 and 0.092
+on training seed 0, 0.122, 0.886 and 0.108 on seed 1). **Other batch sizes.** On two threads a
+step of 8 snippets cost about 1.6× one of 4 and a step of 2 about 0.54×, so 500 steps of 8 or
+1500 of 2 take about as long as the recipe's 800 of 4. Batch 8 was worse (training seed 0:
+0.106, 0.882, 0.101; the far surfaces failed δ1 more often). Batch 2 lowered AbsRel on both
+seeds (0.097 and 0.105; three-video 0.088 and 0.100), δ1 went both ways (0.900 and 0.901), and
+a slower weight average to match the smaller steps (0.995) changed nothing (0.097, 0.902,
+0.089): a gain of about the noise's size, in the same direction on both seeds; the benchmark
+has not run it yet (`--batch-size 2 --steps 1500`). **Parked cars in training.** Could the
+network learn what a car near the camera looks like from cars that stand still, whose depth
+the loss does teach? With the car parked in every second training layout (the held-out videos
+unchanged) seed 1000 gave 0.113 and 0.118, δ1 0.901 and 0.893, the three-video mean 0.097 and
+0.108; its car failed δ1 at 73 % and 71 %, every failing pixel too far. That agrees with the
+basin above (and with the 64×224 probes there, whose network put a *parked* test car too far
+as well): near the camera even a standing car's depth is hard to find from a flat start, and
+here the parked cars taught no prior that carried over to the moving one.
 """)
 
 code("""
