@@ -53,7 +53,8 @@ about the recipe's time) or the car parked in every second training layout (0.11
 0.901 / 0.893; the car still fails δ1, every failing pixel too far). 1500 steps of batch 2
 (``--batch-size 2 --steps 1500``; about the recipe's time: a step of 2 costs 0.54x one of 4)
 lowered AbsRel on both seeds (0.097 / 0.105, three-video means 0.088 / 0.100 against 0.092 /
-0.108), δ1 mixed (0.900 / 0.901); not yet run by this benchmark.
+0.108), δ1 mixed (0.900 / 0.901); on training seed 2 0.098, δ1 0.895 against the recipe's
+0.113, 0.877; not yet run by this benchmark.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;

@@ -711,8 +711,11 @@ step of 8 snippets cost about 1.6× one of 4 and a step of 2 about 0.54×, so 50
 0.106, 0.882, 0.101; the far surfaces failed δ1 more often). Batch 2 lowered AbsRel on both
 seeds (0.097 and 0.105; three-video 0.088 and 0.100), δ1 went both ways (0.900 and 0.901), and
 a slower weight average to match the smaller steps (0.995) changed nothing (0.097, 0.902,
-0.089): a gain of about the noise's size, in the same direction on both seeds; the benchmark
-has not run it yet (`--batch-size 2 --steps 1500`). **Parked cars in training.** Could the
+0.089). On a third training seed, 2, batch 2 gave 0.098, δ1 0.895, three-video 0.091 against
+the recipe's 0.113, 0.877 and 0.110 (the two run side by side, 2614 s and 2547 s): lower
+AbsRel on all three seeds (means 0.100 against 0.111), δ1 higher on two of them (mean 0.899
+against 0.890). The benchmark has not run it yet (`--batch-size 2 --steps 1500`); even so it
+stays short of 0.08 and 0.93. **Parked cars in training.** Could the
 network learn what a car near the camera looks like from cars that stand still, whose depth
 the loss does teach? With the car parked in every second training layout (the held-out videos
 unchanged) seed 1000 gave 0.113 and 0.118, δ1 0.901 and 0.893, the three-video mean 0.097 and
