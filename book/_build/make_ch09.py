@@ -716,8 +716,8 @@ the recipe's 0.113, 0.877 and 0.110 (the two run side by side, 2614 s and 2547 s
 AbsRel on all three seeds (means 0.100 against 0.111), δ1 higher on two of them (mean 0.899
 against 0.890). The benchmark has not run it yet (`--batch-size 2 --steps 1500`); even so it
 stays short of 0.08 and 0.93. **Parked cars in training.** Could the
-network learn what a car near the camera looks like from cars that stand still, whose depth
-the loss does teach? With the car parked in every second training layout (the held-out videos
+network learn what a car near the camera looks like from cars that stand still, for which the
+truth is the loss's minimum? With the car parked in every second training layout (the held-out videos
 unchanged) seed 1000 gave 0.113 and 0.118, δ1 0.901 and 0.893, the three-video mean 0.097 and
 0.108; its car failed δ1 at 73 % and 71 %, every failing pixel too far. That agrees with the
 basin above (and with the 64×224 probes there, whose network put a *parked* test car too far
