@@ -54,16 +54,30 @@ about the recipe's time) or the car parked in every second training layout (0.11
 (``--batch-size 2 --steps 1500``; about the recipe's time: a step of 2 costs 0.54x one of 4)
 lowered AbsRel on both seeds (0.097 / 0.105, three-video means 0.088 / 0.100 against 0.092 /
 0.108), δ1 mixed (0.900 / 0.901); on training seed 2 0.098, δ1 0.895 against the recipe's
-0.113, 0.877; not yet run by this benchmark.
+0.113, 0.877; this benchmark's run of it (two threads, training seed 0) gave seed 1000 0.1056,
+δ1 0.892 (batch 4: 0.1004, 0.905), the three-video means 0.092 / 0.908 (0.095 / 0.902), the
+200-frame ones 0.074 / 0.943 (0.077 / 0.934).
+A sixth, not the release: DepthNet's decoder stops at half size and its disparity is upsampled
+bilinearly (``--half-res-decoder``, ``TrainConfig.half_res_decoder``). The decoder's full-size
+level was the most expensive piece of either network: on two threads the tiny DepthNet's
+forward and backward (batch 2, 96x320) take 154 ms with it, 90 ms without, a training step
+755 → 634 ms, so 2000 steps cost about what 1500 did. Probes (batch 2, one thread, 2026-12-18,
+training seeds 0 / 1): 2000 such steps gave seed 1000 0.093 / 0.099, δ1 0.903 / 0.897,
+three-video means 0.088 / 0.092, against 1500 full-decoder steps' 0.097 / 0.105, 0.900 / 0.901,
+0.088 / 0.100. Not better: decoder widths 8, 16 at the two finest levels (1875 steps, seed 0:
+0.099, δ1 0.897); 128x416 with the half-size decoder (1250 steps: 0.180). Since 2026-12-18 the
+defaults are batch 2, 2000 steps, the half-size decoder (book chapter 9).
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
 and, with the car parked, that error on its pixels within 4 m at 1/1 … 1/8 of the image size: how
 wide the loss's basin around the true depth is, ``where_the_error_sits``).
 Writes outputs/bench/corridor.json.
-Usage: python benchmarks/long_corridor.py [--steps 800] [--size 96x320] [--num-scales 3] [--no-pyramid]
+Usage: python benchmarks/long_corridor.py [--steps 2000] [--size 96x320] [--num-scales 3] [--no-pyramid]
                                           [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
-                                          [--ema 0.99] [--init-depth D] [--auto-mask] [--batch-size 4]
+                                          [--ema 0.99] [--init-depth D] [--auto-mask] [--batch-size 2]
+                                          [--no-half-res-decoder]
+(``--batch-size 4 --steps 800 --no-half-res-decoder``: the recipe before the sixth change.)
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
 from __future__ import annotations
@@ -88,7 +102,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
                  pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False,
                  size: "tuple[int, int]" = (CORRIDOR["height"], CORRIDOR["width"]),
                  init_depth: "float | None" = None, auto_mask: bool = False,
-                 batch_size: int = CORRIDOR["batch_size"]) -> "tuple[dict, dict]":
+                 batch_size: int = CORRIDOR["batch_size"], half_res_decoder: bool = False) -> "tuple[dict, dict]":
     """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
     AbsRel sits (``where_the_error_sits``). ``size``: (H, W) of training and of every held-out
     video (the same field of view at any size, ``scenes.intrinsics``)."""
@@ -98,7 +112,8 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
     from scdepth_mini.train import TrainConfig, train
     cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "height": size[0], "width": size[1], "steps": steps,
                                              "train_sequences": train_sequences, "lr": lr, "pose_lr": pose_lr, "ema": ema,
-                                             "init_depth": init_depth, "batch_size": batch_size})
+                                             "init_depth": init_depth, "batch_size": batch_size,
+                                             "half_res_decoder": half_res_decoder})
     cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle, pyramid=pyramid,
                                           use_auto_mask=auto_mask))
     t0 = time.perf_counter()
@@ -120,6 +135,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
                                 f"initial depth {'default' if init_depth is None else init_depth}, "
                                 f"{'' if auto_mask else 'no auto-mask, '}"
                                 f"batch {cfg.batch_size}, "
+                                f"{'half-size decoder, ' if half_res_decoder else ''}"
                                 f"{cfg.train_frames} frames from {train_sequences} layout(s)"}, where_the_error_sits(res, cfg)
 
 
@@ -152,7 +168,7 @@ def where_the_error_sits(res, cfg) -> dict:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=800)
+    ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--train-sequences", type=int, default=20, help="training layouts (frames split over them)")
     ap.add_argument("--lr", type=float, default=CORRIDOR["lr"], help="Adam learning rate")
     ap.add_argument("--pose-lr", type=float, default=2e-3, help="PoseNet's learning rate (0: the same as --lr)")
@@ -170,12 +186,14 @@ def main(argv=None) -> None:
                     help="DepthNet's depth at initialisation (TrainConfig.init_depth; not the release; default: about 0.2)")
     ap.add_argument("--auto-mask", action=argparse.BooleanOptionalAction, default=False,
                     help="the auto-mask M_a (Eq. 8; off by default, against the release: book chapter 9)")
-    ap.add_argument("--batch-size", type=int, default=CORRIDOR["batch_size"], help="snippets per step")
+    ap.add_argument("--batch-size", type=int, default=2, help="snippets per step (the ablation and bounds: 4)")
+    ap.add_argument("--half-res-decoder", action=argparse.BooleanOptionalAction, default=True,
+                    help="DepthNet's decoder stops at half size (TrainConfig.half_res_decoder; not the release)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
                                     args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid, args.size,
-                                    args.init_depth, args.auto_mask, args.batch_size)
+                                    args.init_depth, args.auto_mask, args.batch_size, args.half_res_decoder)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

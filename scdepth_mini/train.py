@@ -70,6 +70,7 @@ class TrainConfig:
     checkpoint_every: int = 0        # steps between checkpoints (0: only at the end)
     ema: float = 0.0                 # decay of a moving average of the weights (0: off, as the authors)
     init_depth: "float | None" = None  # NOT the release: DepthNet's depth at initialisation (None: ≈ 0.2)
+    half_res_decoder: bool = False   # NOT the release: DepthNet's decoder stops at H/2, upsampled ×2
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
     workers: int = 0                 # processes reading and augmenting snippets ahead (0: this one; same results)
@@ -95,6 +96,8 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.ema: expected a float in [0, 1) (0: no weight average), got {self.ema!r}")
         if self.init_depth is not None:
             depth_to_logit(self.init_depth, name="TrainConfig.init_depth")
+        if not isinstance(self.half_res_decoder, bool):
+            raise ValueError(f"TrainConfig.half_res_decoder: expected True or False, got {self.half_res_decoder!r}")
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:
@@ -157,7 +160,8 @@ def build_networks(cfg: TrainConfig, device: torch.device) -> tuple[DepthNet, Po
     """Fresh networks for ``cfg``, initialised from ``cfg.seed`` (DepthNet's disparity biases
     from ``cfg.init_depth`` when it is set)."""
     torch.manual_seed(cfg.seed)
-    return (DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales, init_depth=cfg.init_depth).to(device),
+    return (DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales, init_depth=cfg.init_depth,
+                     half_res_decoder=cfg.half_res_decoder).to(device),
             PoseNet(cfg.pose_encoder).to(device))
 
 
@@ -309,7 +313,8 @@ def load_checkpoint(path, device: str = "cpu", encoder: "str | None" = None):
     if encoder is not None and encoder != cfg.encoder:
         raise ValueError(f"checkpoint: {path} holds a DepthNet with encoder {cfg.encoder!r}, "
                          f"not the requested {encoder!r}")
-    depth_net, pose_net = DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales), PoseNet(cfg.pose_encoder)
+    depth_net = DepthNet(cfg.encoder, num_scales=cfg.loss.num_scales, half_res_decoder=cfg.half_res_decoder)
+    pose_net = PoseNet(cfg.pose_encoder)
     depth_weights, pose_weights = ckpt.inference_weights(state)  # the averaged ones when the run kept them
     ckpt.load_weights(depth_net, depth_weights, f"DepthNet({cfg.encoder!r})", path)
     ckpt.load_weights(pose_net, pose_weights, f"PoseNet({cfg.pose_encoder!r})", path)

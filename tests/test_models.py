@@ -1,6 +1,7 @@
 """models/: encoder layout and torchvision loading, DepthNet, PoseNet, counts, gradients."""
 import pytest
 import torch
+from torch.nn import functional as F
 
 from scdepth_mini.models import (
     DepthNet, DispDecoder, PoseNet, ResNetEncoder, count_parameters, depth_to_logit, disp_to_depth,
@@ -221,6 +222,50 @@ def test_depth_net_multi_scale_outputs(num_scales):
     assert isinstance(depths, list) and len(depths) == num_scales
     assert [tuple(d.shape) for d in depths] == [(2, 1, 64 >> s, 96 >> s) for s in range(num_scales)]
     assert all(d.min() >= MIN_DEPTH and d.max() <= MAX_DEPTH for d in depths)
+
+
+@pytest.mark.parametrize("num_scales", [1, 3])
+def test_half_res_decoder_upsamples_its_half_size_disparity(num_scales):
+    """half_res_decoder: the full-size depth is 1/(10·up(s1) + 0.01) where s1 is the scale-1
+    sigmoid disparity (recovered from the scale-1 depth, or read from the head when
+    num_scales == 1) and up the ×2 bilinear upsampling; coarser scales are the decoder's own."""
+    torch.manual_seed(0)
+    net = DepthNet("tiny", num_scales=num_scales, half_res_decoder=True).eval()
+    img = torch.randn(2, 3, 64, 96)
+    out = net(img)
+    depths = out if isinstance(out, list) else [out]
+    assert [tuple(d.shape) for d in depths] == [(2, 1, 64 >> s, 96 >> s) for s in range(num_scales)]
+    with torch.no_grad():
+        disp1 = net.decoder(net.encoder(img))[0]  # the upsampled one; rebuild it from scale 1
+        feats = net.encoder(img)
+        x = feats[-1]
+        for i in range(4, 0, -1):
+            x = net.decoder.convs[f"upconv_{i}_0"](x)
+            x = torch.cat([F.interpolate(x, scale_factor=2.0, mode="nearest"), feats[i - 1]], 1)
+            x = net.decoder.convs[f"upconv_{i}_1"](x)
+        s1 = torch.sigmoid(net.decoder.convs["dispconv_1"](x))  # (2,1,32,48)
+    up = F.interpolate(s1, size=(64, 96), mode="bilinear", align_corners=False)
+    assert torch.allclose(disp1, up, atol=1e-7)
+    assert torch.allclose(depths[0], 1.0 / (10.0 * up + 0.01), rtol=1e-6)
+    if num_scales > 1:
+        assert torch.allclose(depths[1], 1.0 / (10.0 * s1 + 0.01), rtol=1e-6)
+
+
+def test_half_res_decoder_drops_level_zero_parameters():
+    """No upconv_0_* and no dispconv_0: 24·16·9+16 + 16·16·9+16 + 16·9+1 = 5,937 parameters
+    fewer than the tiny decoder; with one scale the scale-1 head 24·9+1 = 217 comes in."""
+    for num_scales, extra in ((3, 0), (1, 24 * 9 + 1)):
+        full = count_parameters(DepthNet("tiny", num_scales=num_scales))
+        half = DepthNet("tiny", num_scales=num_scales, half_res_decoder=True)
+        assert count_parameters(half) == full - (24 * 16 * 9 + 16 + 16 * 16 * 9 + 16 + 16 * 9 + 1) + extra
+        assert not any(k.startswith(("decoder.convs.upconv_0", "decoder.convs.dispconv_0")) for k in half.state_dict())
+    net = DepthNet("tiny", num_scales=1, half_res_decoder=True, init_depth=0.55)  # the heads it has
+    with torch.no_grad():
+        net.decoder.convs["dispconv_1"][1].weight.zero_()
+    assert torch.allclose(net.eval()(torch.randn(1, 3, 64, 96)), torch.full((1, 1, 64, 96), 0.55), rtol=1e-5)
+    for bad in ("yes", 1, None):
+        with pytest.raises(ValueError, match=f"half_res_decoder: expected True or False, got {bad!r}"):
+            DepthNet("tiny", half_res_decoder=bad)
 
 
 def test_depth_net_rejects_bad_input():

@@ -153,6 +153,21 @@ def test_init_depth_reaches_the_networks_and_the_checkpoint(tmp_path):
     assert load_checkpoint(tmp_path / "last.pt")[2].init_depth == 0.55
 
 
+def test_half_res_decoder_reaches_the_networks_and_the_checkpoint(tmp_path):
+    """TrainConfig.half_res_decoder builds DepthNet without its level-0 convs; the CLI's
+    --half-res-decoder lands in the checkpoint, whose DepthNet loads (strictly: no level-0 keys)."""
+    from scdepth_mini import cli
+    from scdepth_mini.train import build_networks
+    depth_net, _ = build_networks(tiny(half_res_decoder=True), torch.device("cpu"))
+    assert "upconv_0_1" not in depth_net.decoder.convs and "dispconv_1" in depth_net.decoder.convs
+    with pytest.raises(ValueError, match="TrainConfig.half_res_decoder: expected True or False, got 'no'"):
+        tiny(half_res_decoder="no")
+    assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
+                     "--half-res-decoder"]) == 0
+    loaded, _, cfg = load_checkpoint(tmp_path / "last.pt")
+    assert cfg.half_res_decoder is True and loaded.decoder.first_level == 1
+
+
 def test_resume_splits_a_one_group_optimizer_state():
     """A checkpoint's Adam state from before PoseNet had its own group (one group over DepthNet's
     then PoseNet's parameters) loads into the two-group optimiser: the same moments per

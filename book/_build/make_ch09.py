@@ -694,10 +694,9 @@ more than twice too far (bias +0.82; +0.44 at 3 to 4 m). That is not just the si
 of the paragraph before: started at `init_depth=0.33`, which leaves more room below the learned
 scale, the car's pixels still failed δ1 at 66 % and 65 %, mostly too far (probes without $M_a$,
 training seeds 0 and 1; seed 1000 AbsRel 0.115 and 0.117, δ1 0.891 and 0.897). So the benchmark now trains without $M_a$
-(`long_corridor.py --auto-mask` brings it back); the printouts and plots of this section show
-that run. Its 10-minute figure could not be checked that day: the machine ran at 0.61 steps
-per second, against the 1.59 of the morning's run with $M_a$ (the printed minutes are that
-slow day's). Two other ways to spend the same 800 steps better did not help (probes without
+(`long_corridor.py --auto-mask` brings it back). Its 10-minute figure could not be checked
+that day: the machine ran at 0.61 steps per second, against the 1.59 of the morning's run with
+$M_a$. Two other ways to spend the same 800 steps better did not help (probes without
 $M_a$, one thread, training seeds 0 and 1): a cosine decay of both learning rates to zero gave
 seed 1000 0.121 and 0.124, δ1 0.878 and 0.884; a depth learning rate of 1e-3 0.107 and 0.121,
 δ1 0.902 and 0.876. The target is still 0.08 and 0.93; over 200 frames, where the car is in
@@ -714,8 +713,11 @@ a slower weight average to match the smaller steps (0.995) changed nothing (0.09
 0.089). On a third training seed, 2, batch 2 gave 0.098, δ1 0.895, three-video 0.091 against
 the recipe's 0.113, 0.877 and 0.110 (the two run side by side, 2614 s and 2547 s): lower
 AbsRel on all three seeds (means 0.100 against 0.111), δ1 higher on two of them (mean 0.899
-against 0.890). The benchmark has not run it yet (`--batch-size 2 --steps 1500`); even so it
-stays short of 0.08 and 0.93. **Parked cars in training.** Could the
+against 0.890). The benchmark's own run of it (two threads, training seed 0) did worse on seed
+1000 than its batch-4 run (0.106, δ1 0.892 against 0.100, 0.905) and better over the three
+videos (0.092, 0.908 against 0.095, 0.902) and over 200 frames (0.074, 0.943 against 0.077,
+0.934): on one video and one run the two are within the spread that one thread against two
+gives (above). **Parked cars in training.** Could the
 network learn what a car near the camera looks like from cars that stand still, for which the
 truth is the loss's minimum? With the car parked in every second training layout (the held-out videos
 unchanged) seed 1000 gave 0.113 and 0.118, δ1 0.901 and 0.893, the three-video mean 0.097 and
@@ -723,6 +725,28 @@ unchanged) seed 1000 gave 0.113 and 0.118, δ1 0.901 and 0.893, the three-video 
 basin above (and with the 64×224 probes there, whose network put a *parked* test car too far
 as well): near the camera even a standing car's depth is hard to find from a flat start, and
 here the parked cars taught no prior that carried over to the moving one.
+
+**A cheaper decoder.** Where does a step's time go? On two threads (on that slow day) a step of
+two snippets at 96×320 took 755 ms, and DepthNet's three passes (the target and both sources)
+about 460 ms of it: the tiny DepthNet's forward and backward took 154 ms, its encoder alone
+26 ms. The decoder's full-size level, two 3×3 convolutions of 16 channels over all 96×320
+pixels, is the most expensive piece of either network (PoseNet's four passes together cost
+less than one DepthNet pass: on half-size images they would save only 9 % of a step). Stop the
+decoder at half size and upsample its disparity bilinearly (`DepthNet(half_res_decoder=True)`,
+`TrainConfig.half_res_decoder`, `train --half-res-decoder`; not the release) and DepthNet takes
+90 ms, a step 634 ms: 2000 steps cost about what 1500 did. The loss still compares full-size
+images, so a far wall's parallax is measured as finely as before; only the depth map's own
+detail is halved. In probes (batch 2, one thread, 2026-12-18; seed 1000's AbsRel and δ1, then
+the three-video mean) 2000 such steps gave 0.093, 0.903, 0.088 on training seed 0 and 0.099,
+0.897, 0.092 on seed 1, against 1500 full-decoder steps' 0.097, 0.900, 0.088 and 0.105, 0.901,
+0.100 (1822 s and 1853 s against 1955 s and 1757 s). Narrower finest levels instead (8 and 16
+channels, 1875 steps in the same time) gave 0.099 and 0.897 on seed 0; 128×416 with the
+half-size decoder (1250 steps in the same time) was nowhere near (0.180, 0.786).
+The benchmark now trains this way (batch 2, 2000 steps, the half-size decoder; its printouts
+and plots above are that run's): seed 1000 0.090, δ1 0.910 (the batch-4 run with the full
+decoder: 0.100, 0.905), the three-video mean 0.083, δ1 0.920, over 200 frames 0.072 and 0.944.
+On that slow day it took 20.2 minutes (1.66 steps per second); on the machine's usual days, about
+2.2 times as fast, that is about 9.5 minutes. Closer, and still short of 0.08 and 0.93.
 """)
 
 code("""

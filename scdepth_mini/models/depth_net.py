@@ -5,6 +5,8 @@ REFERENCE_FACTS §4: ``num_ch_dec = [16, 32, 64, 128, 256]``; for i = 4..0:
 ``enc[i-1]`` if i > 0, ``upconv_i_1`` (ConvBlock -> dec[i]); disparity heads (reflection
 pad + 3×3 conv dec[s] -> 1, sigmoid) at scales s = 0..3, s = 0 full size.
 Depth = 1 / (10·sigmoid + 0.01) ∈ [1/10.01, 100] (§1).
+NOT the release: ``half_res_decoder`` stops the decoder at H/2 (no level-0 convs) and
+upsamples its H/2 disparity bilinearly to full size, for a cheaper step on a CPU.
 """
 from __future__ import annotations
 
@@ -71,35 +73,42 @@ class DispDecoder(nn.Module):
         num_ch_enc: the encoder's 5 channel counts, e.g. [64,64,128,256,512].
         num_scales: heads at scales 0..num_scales-1 (only those are built, so every
             parameter is used; ``num_scales=4`` is the full reference decoder).
+        half_res_decoder: NOT the release: no level 0 (``upconv_0_*``, ``dispconv_0``);
+            the scale-0 output is the scale-1 disparity upsampled bilinearly ×2 (a head at
+            scale 1 is built even when ``num_scales == 1``).
 
     ``forward(feats)``: feats = 5 tensors (B,enc[i],H/2^(i+1),W/2^(i+1)) -> list of
     ``num_scales`` tensors (B,1,H/2^s,W/2^s) in [0, 1], full size first.
     """
 
-    def __init__(self, num_ch_enc: list[int], num_scales: int = 1, num_ch_dec=NUM_CH_DEC):
+    def __init__(self, num_ch_enc: list[int], num_scales: int = 1, num_ch_dec=NUM_CH_DEC,
+                 half_res_decoder: bool = False):
         super().__init__()
         self.num_ch_enc, self.num_scales = list(num_ch_enc), num_scales
+        self.first_level = 1 if half_res_decoder else 0  # the finest level built
         dec, enc = tuple(num_ch_dec), self.num_ch_enc
         self.convs = nn.ModuleDict()
-        for i in range(4, -1, -1):
+        for i in range(4, self.first_level - 1, -1):
             cin = enc[-1] if i == 4 else dec[i + 1]
             self.convs[f"upconv_{i}_0"] = conv_block(cin, dec[i])
             self.convs[f"upconv_{i}_1"] = conv_block(dec[i] + (enc[i - 1] if i > 0 else 0), dec[i])
-        for s in range(num_scales):
+        for s in range(self.first_level, max(num_scales, self.first_level + 1)):
             self.convs[f"dispconv_{s}"] = disp_head(dec[s])
 
     def forward(self, feats: list[torch.Tensor]) -> list[torch.Tensor]:
         x = feats[-1]  # (B,enc[4],H/32,W/32)
-        disps: list[torch.Tensor] = [None] * self.num_scales  # type: ignore[list-item]
-        for i in range(4, -1, -1):
+        disps: list[torch.Tensor] = [None] * max(self.num_scales, self.first_level + 1)  # type: ignore[list-item]
+        for i in range(4, self.first_level - 1, -1):
             x = self.convs[f"upconv_{i}_0"](x)
             x = F.interpolate(x, scale_factor=2.0, mode="nearest")  # (B,dec[i],H/2^i,W/2^i)
             if i > 0:
                 x = torch.cat([x, feats[i - 1]], 1)
             x = self.convs[f"upconv_{i}_1"](x)
-            if i < self.num_scales:
+            if i < len(disps):
                 disps[i] = torch.sigmoid(self.convs[f"dispconv_{i}"](x))  # (B,1,H/2^i,W/2^i)
-        return disps
+        if self.first_level:  # (B,1,H/2,W/2) -> (B,1,H,W)
+            disps[0] = F.interpolate(disps[1], scale_factor=2.0, mode="bilinear", align_corners=False)
+        return disps[:self.num_scales]
 
 
 class DepthNet(nn.Module):
@@ -117,6 +126,9 @@ class DepthNet(nn.Module):
             default initialisation, a sigmoid near 0.5, a depth near 0.2. Monocular training
             keeps roughly the scale it starts at, so this chooses where in [0.0999, 100]
             the scene's depths end up (book chapter 9).
+        half_res_decoder: NOT the release: the decoder stops at H/2 and its disparity is
+            upsampled bilinearly to H×W (:class:`DispDecoder`); at 96×320 that takes 42 %
+            off the tiny DepthNet's forward and backward time on a CPU (book chapter 9).
 
     ``forward(img)``: img (B,3,H,W), the normalised image ``(x - 0.45) / 0.225`` with x in
     [0, 1], H and W divisible by 32. Returns depth (B,1,H,W) in [1/10.01, 100] when
@@ -125,20 +137,23 @@ class DepthNet(nn.Module):
 
     def __init__(self, encoder: str = "resnet18", num_scales: int = 1,
                  pretrained_state_dict: "Mapping[str, torch.Tensor] | str | os.PathLike | None" = None,
-                 init_depth: "float | None" = None):
+                 init_depth: "float | None" = None, half_res_decoder: bool = False):
         super().__init__()
         validate.choice("num_scales", num_scales, list(range(1, MAX_SCALES + 1)))
+        if not isinstance(half_res_decoder, bool):
+            raise ValueError(f"half_res_decoder: expected True or False, got {half_res_decoder!r}")
         self.num_scales = num_scales
         self.encoder = ResNetEncoder(encoder, in_channels=3)
         if pretrained_state_dict is not None:
             load_torchvision_state_dict(self.encoder, pretrained_state_dict)
         self.decoder = DispDecoder(self.encoder.num_ch_enc, num_scales,
-                                   NUM_CH_DEC_TINY if encoder == "tiny" else NUM_CH_DEC)
+                                   NUM_CH_DEC_TINY if encoder == "tiny" else NUM_CH_DEC, half_res_decoder)
         if init_depth is not None:
             bias = depth_to_logit(init_depth)
             with torch.no_grad():
-                for s in range(num_scales):
-                    self.decoder.convs[f"dispconv_{s}"][1].bias.fill_(bias)
+                for name, head in self.decoder.convs.items():
+                    if name.startswith("dispconv_"):
+                        head[1].bias.fill_(bias)
 
     def forward(self, img: torch.Tensor) -> "torch.Tensor | list[torch.Tensor]":
         check_divisible("img", img, channels=3)
