@@ -66,7 +66,9 @@ training seeds 0 / 1): 2000 such steps gave seed 1000 0.093 / 0.099, δ1 0.903 /
 three-video means 0.088 / 0.092, against 1500 full-decoder steps' 0.097 / 0.105, 0.900 / 0.901,
 0.088 / 0.100. Not better: decoder widths 8, 16 at the two finest levels (1875 steps, seed 0:
 0.099, δ1 0.897); 128x416 with the half-size decoder (1250 steps: 0.180). Since 2026-12-18 the
-defaults are batch 2, 2000 steps, the half-size decoder (book chapter 9).
+defaults are batch 2, 2000 steps, the half-size decoder (book chapter 9); its benchmark run
+(training seed 0) gave seed 1000 0.0898, δ1 0.910, scale std 0.037, fitness 0.649 (batch 4, full
+decoder: 0.1004, 0.905, 0.026, 0.671), three-video means 0.083 / 0.920.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
