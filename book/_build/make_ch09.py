@@ -742,13 +742,14 @@ the three-video mean) 2000 such steps gave 0.093, 0.903, 0.088 on training seed 
 0.100 (1822 s and 1853 s against 1955 s and 1757 s). Narrower finest levels instead (8 and 16
 channels, 1875 steps in the same time) gave 0.099 and 0.897 on seed 0; 128×416 with the
 half-size decoder (1250 steps in the same time) was nowhere near (0.180, 0.786).
-The benchmark now trains this way (batch 2, 2000 steps, the half-size decoder; its printouts
-and plots above are that run's): seed 1000 0.090, δ1 0.910 (the batch-4 run with the full
+The benchmark now trains this way (batch 2, 2000 steps, the half-size decoder; the printouts
+and plots of this section are that run's): seed 1000 0.090, δ1 0.910 (the batch-4 run with the full
 decoder: 0.100, 0.905), the three-video mean 0.083, δ1 0.920, over 200 frames 0.072 and 0.944;
 seed 1000's scale consistency and Table 5 fitness were a little worse (std 0.037 against 0.026,
 fitness 0.649 against 0.671).
-On that slow day it took 20.2 minutes (1.66 steps per second); on the machine's usual days, about
-2.2 times as fast, that is about 9.5 minutes. Closer, and still short of 0.08 and 0.93.
+On that slow day it took 20.2 minutes (1.66 steps per second); the machine's usual speed, about
+2.2 times that, would make it about 9.5 minutes, not yet measured. Closer, and still short of
+0.08 and 0.93.
 """)
 
 code("""
