@@ -64,7 +64,8 @@ forward and backward (batch 2, 96x320) take 154 ms with it, 90 ms without, a tra
 755 → 634 ms, so 2000 steps cost about what 1500 did. Probes (batch 2, one thread, 2026-12-18,
 training seeds 0 / 1): 2000 such steps gave seed 1000 0.093 / 0.099, δ1 0.903 / 0.897,
 three-video means 0.088 / 0.092, against 1500 full-decoder steps' 0.097 / 0.105, 0.900 / 0.901,
-0.088 / 0.100. Not better: decoder widths 8, 16 at the two finest levels (1875 steps, seed 0:
+0.088 / 0.100; training seed 2: 0.093, δ1 0.887, 0.086 against 0.098, 0.895, 0.091 (AbsRel lower
+on all three seeds, δ1 on two of them lower). Not better: decoder widths 8, 16 at the two finest levels (1875 steps, seed 0:
 0.099, δ1 0.897); 128x416 with the half-size decoder (1250 steps: 0.180). Since 2026-12-18 the
 defaults are batch 2, 2000 steps, the half-size decoder (book chapter 9); its benchmark run
 (training seed 0) gave seed 1000 0.0898, δ1 0.910, scale std 0.037, fitness 0.649 (batch 4, full

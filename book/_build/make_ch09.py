@@ -739,7 +739,9 @@ images, so a far wall's parallax is measured as finely as before; only the depth
 detail is halved. In probes (batch 2, one thread, 2026-12-18; seed 1000's AbsRel and δ1, then
 the three-video mean) 2000 such steps gave 0.093, 0.903, 0.088 on training seed 0 and 0.099,
 0.897, 0.092 on seed 1, against 1500 full-decoder steps' 0.097, 0.900, 0.088 and 0.105, 0.901,
-0.100 (1822 s and 1853 s against 1955 s and 1757 s). Narrower finest levels instead (8 and 16
+0.100 (1822 s and 1853 s against 1955 s and 1757 s); on training seed 2, 0.093, 0.887, 0.086
+against 0.098, 0.895, 0.091. Lower AbsRel on all three seeds (means 0.095 against 0.100), δ1
+lower on two of them (means 0.896 against 0.899). Narrower finest levels instead (8 and 16
 channels, 1875 steps in the same time) gave 0.099 and 0.897 on seed 0; 128×416 with the
 half-size decoder (1250 steps in the same time) was nowhere near (0.180, 0.786).
 The benchmark now trains this way (batch 2, 2000 steps, the half-size decoder; the printouts
