@@ -19,6 +19,7 @@ from tqdm.auto import tqdm
 
 import scdepth_mini.checkpoint as ckpt
 import scdepth_mini.distributed as distributed
+import scdepth_mini.validate as validation  # (this module has its own validate())
 from scdepth_mini.distributed import resolve_device
 from scdepth_mini.averaging import WeightAverage
 from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, normalize
@@ -96,8 +97,7 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.ema: expected a float in [0, 1) (0: no weight average), got {self.ema!r}")
         if self.init_depth is not None:
             depth_to_logit(self.init_depth, name="TrainConfig.init_depth")
-        if not isinstance(self.half_res_decoder, bool):
-            raise ValueError(f"TrainConfig.half_res_decoder: expected True or False, got {self.half_res_decoder!r}")
+        validation.flag("TrainConfig.half_res_decoder", self.half_res_decoder)
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:

@@ -65,3 +65,9 @@ def choice(name: str, value, allowed: Sequence) -> None:
     """Check that ``value`` is one of ``allowed``."""
     if value not in allowed:
         raise ValueError(f"{name}: expected one of {list(allowed)}, got {value!r}")
+
+
+def flag(name: str, value) -> None:
+    """Check that ``value`` is a bool (not 1, "yes" or None)."""
+    if not isinstance(value, bool):
+        raise ValueError(f"{name}: expected True or False, got {value!r}")

@@ -226,9 +226,9 @@ def test_depth_net_multi_scale_outputs(num_scales):
 
 @pytest.mark.parametrize("num_scales", [1, 3])
 def test_half_res_decoder_upsamples_its_half_size_disparity(num_scales):
-    """half_res_decoder: the full-size depth is 1/(10·up(s1) + 0.01) where s1 is the scale-1
-    sigmoid disparity (recovered from the scale-1 depth, or read from the head when
-    num_scales == 1) and up the ×2 bilinear upsampling; coarser scales are the decoder's own."""
+    """half_res_decoder: the full-size depth is 1/(10·up(s1) + 0.01), where s1 is the scale-1
+    head's sigmoid disparity (rebuilt here level by level) and up the ×2 bilinear upsampling;
+    the scale-1 depth is 1/(10·s1 + 0.01)."""
     torch.manual_seed(0)
     net = DepthNet("tiny", num_scales=num_scales, half_res_decoder=True).eval()
     img = torch.randn(2, 3, 64, 96)
@@ -236,7 +236,7 @@ def test_half_res_decoder_upsamples_its_half_size_disparity(num_scales):
     depths = out if isinstance(out, list) else [out]
     assert [tuple(d.shape) for d in depths] == [(2, 1, 64 >> s, 96 >> s) for s in range(num_scales)]
     with torch.no_grad():
-        disp1 = net.decoder(net.encoder(img))[0]  # the upsampled one; rebuild it from scale 1
+        disp1 = net.decoder(net.encoder(img))[0]  # the decoder's full-size (upsampled) disparity
         feats = net.encoder(img)
         x = feats[-1]
         for i in range(4, 0, -1):

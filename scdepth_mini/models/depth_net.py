@@ -140,8 +140,7 @@ class DepthNet(nn.Module):
                  init_depth: "float | None" = None, half_res_decoder: bool = False):
         super().__init__()
         validate.choice("num_scales", num_scales, list(range(1, MAX_SCALES + 1)))
-        if not isinstance(half_res_decoder, bool):
-            raise ValueError(f"half_res_decoder: expected True or False, got {half_res_decoder!r}")
+        validate.flag("half_res_decoder", half_res_decoder)
         self.num_scales = num_scales
         self.encoder = ResNetEncoder(encoder, in_channels=3)
         if pretrained_state_dict is not None:
