@@ -754,6 +754,98 @@ On that slow day it took 20.2 minutes (1.66 steps per second); the machine's usu
 0.08 and 0.93.
 """)
 
+md("""
+**Why the far surfaces are hard here: aliasing.** The renderer gives each pixel the colour of
+one point, the ray through its centre, as a pinhole camera with infinitely small pixels would.
+A real pixel averages the light over its area. The corridor's finest texture waves are 0.25
+to 0.3 m long, and at 96×320 (fx ≈ 186 px) a pixel spans 0.11 m at 20 m and 0.22 m at 40 m,
+more on a wall seen at a grazing angle: far away the finest waves are shorter than two pixels,
+the rendered pattern aliases, and it does not move with the wall from one frame to the next.
+The cell below asks the loss itself. With seed 1000's true depth and poses, each target pixel's
+depth is scaled by factors f from 0.5 to 2 and both neighbours rebuild the target: at which f is
+Eq. 2's error of that pixel least? Where the picture is faithful that is f = 1 for nearly every
+pixel; the bars show the share of pixels whose best f lies within 10 % of the truth, for the
+point-sampled frames the networks train on, for the same frames rendered at twice the size
+and averaged over 2×2 blocks (a camera's pixel), and for the point-sampled frames blurred by a
+3×3 box (something training could do: the loss would compare blurred images).
+""")
+
+code("""
+import torch.nn.functional as F
+from scdepth_mini.data.tensors import normalize
+from scdepth_mini.losses import photometric_map
+from scdepth_mini.warp import inverse_warp
+
+ALIAS_FRAMES = range(1, 3) if FAST else range(1, 9)                # targets; both neighbours rebuild each
+FACTORS = 1.1 ** (np.arange(-7, 8) if FAST else np.arange(-14, 15) / 2)  # 0.51 ... 1.95, 1 among them
+BINS = ((5, 10), (10, 20), (20, 40), (40, 80))
+n_alias = ALIAS_FRAMES[-1] + 2
+point = render_sequence("corridor", n_alias, 96, 320, seed=1000)
+double = render_sequence("corridor", n_alias, 192, 640, seed=1000)   # the same frames at twice the size
+variants = {"point-sampled (as trained)": images_to_tensor(point.images),
+            "2x2-averaged (a camera's pixel)": F.avg_pool2d(images_to_tensor(double.images), 2)}
+variants["point-sampled, 3x3 box"] = F.avg_pool2d(F.pad(variants["point-sampled (as trained)"], (1,) * 4,
+                                                        mode="replicate"), 3, 1)
+K_alias = torch.as_tensor(point.K, dtype=torch.float32)
+gt_depth = torch.as_tensor(point.depths)[:, None]
+static = torch.as_tensor(~point.motion_masks)[:, None]
+
+
+def best_factor_shares(imgs):
+    \"\"\"Per depth range: the share of static pixels whose least-error factor is within 10 % of 1,
+    and the mean error at the truth (f = 1).\"\"\"
+    imgs, hits, floor = normalize(imgs), {b: [] for b in BINS}, {b: [] for b in BINS}
+    for t in ALIAS_FRAMES:
+        errs, seen = [], []
+        for f in FACTORS:
+            e, v = 0, 1
+            for s in (t - 1, t + 1):
+                T = torch.as_tensor(np.linalg.inv(point.T_w_c[s]) @ point.T_w_c[t], dtype=torch.float32)[None]
+                w = inverse_warp(imgs[s:s + 1], gt_depth[t:t + 1] * f, T, K_alias, gt_depth[s:s + 1])
+                e, v = e + photometric_map(imgs[t:t + 1], w.img).mean(1, keepdim=True), v * w.valid
+            errs.append(e / 2)
+            seen.append(v)
+        best = torch.as_tensor(FACTORS, dtype=torch.float32)[torch.stack(errs).argmin(0)]
+        truth = int(np.argmin(np.abs(FACTORS - 1)))
+        at_truth = errs[truth]
+        for lo, hi in BINS:  # static pixels in range that both neighbours see at the true depth
+            sel = (gt_depth[t:t + 1] >= lo) & (gt_depth[t:t + 1] < hi) & static[t:t + 1] & (seen[truth] > 0.5)
+            hits[(lo, hi)].append((best[sel].log().abs() <= np.log(1.1) + 1e-6).float())
+            floor[(lo, hi)].append(at_truth[sel])
+    return ({b: float(torch.cat(v).mean()) for b, v in hits.items()},
+            {b: float(torch.cat(v).mean()) for b, v in floor.items()})
+
+
+fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
+labels = [f"{lo}-{hi} m" for lo, hi in BINS]
+print("share of pixels whose best f is within 10 % of the truth (Eq. 2's error at the truth)")
+for i, (name, imgs) in enumerate(tqdm(variants.items(), desc="depth factors")):
+    share, floor = best_factor_shares(imgs)
+    x = np.arange(len(BINS)) + (i - 1) * 0.27
+    axes[0].bar(x, [share[b] for b in BINS], 0.27, label=name)
+    axes[1].bar(x, [floor[b] for b in BINS], 0.27, label=name)
+    print(f"{name:<32}" + "  ".join(f"{l}: {share[b]:.2f} ({floor[b]:.3f})" for l, b in zip(labels, BINS)))
+for ax, ylabel in zip(axes, ("share of pixels whose best f is within 10 % of 1", "Eq. 2's error at the truth")):
+    ax.set_xticks(range(len(BINS)), labels)
+    ax.set(xlabel="true depth (static pixels, seed 1000)", ylabel=ylabel)
+axes[0].legend(fontsize=8)
+plt.tight_layout()
+plt.show()
+""")
+
+md("""
+Nearer than 20 m nine pixels in ten put their least error within 10 % of the truth whatever
+the images; beyond 20 m only about half to two thirds do on the point-sampled frames, and the
+error at the truth is two to three times the near one: the aliased pattern's mismatch. Averaged
+pixels help most; the 3×3 box recovers as much at 20 to 40 m and part of it beyond 40 m. Training with the box did
+not pay, though (the loss compared 3×3-blurred images, the networks still saw sharp ones; probes,
+batch 2, 2000 steps, one thread, 2026-12-19; seed 1000's AbsRel and δ1, then the three-video
+mean): training seed 0 gave 0.093, 0.901, 0.083 against the recipe's 0.091, 0.899, 0.082 run
+beside it; training seed 1 0.105, 0.876, 0.096 against 0.099, 0.897, 0.092 (the earlier probe).
+Nor did training without the augmentation (flip, scale, crop): seed 0 0.094, 0.901, and a
+three-video mean of 0.102. ALIAS_RESULTS
+""")
+
 code("""
 details = results.get("corridor", {}).get("details", {})
 split, land, true_land = (details.get(k) for k in ("seed1000_split", "car_landscape", "car_landscape_true"))
