@@ -73,7 +73,8 @@ decoder: 0.1004, 0.905, 0.026, 0.671), three-video means 0.083 / 0.920.
 Not better (probes, one thread, 2026-12-19, training seed 0, against the recipe run beside them:
 seed 1000 0.091, δ1 0.899, three-video mean 0.082): the loss comparing images blurred by a 3x3
 box against the renderer's aliasing of far textures (book chapter 9) 0.093, 0.901, 0.083 (seed 1:
-0.105, 0.876, 0.096); no augmentation 0.094, 0.901, 0.102.
+0.105, 0.876, 0.096); no augmentation 0.094, 0.901, 0.102; up-scales to 1.3 (not 1.15) before
+the crop 0.111, 0.877, 0.099.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;

@@ -841,9 +841,11 @@ pixels help most; the 3×3 box recovers as much at 20 to 40 m and part of it bey
 not pay, though (the loss compared 3×3-blurred images, the networks still saw sharp ones; probes,
 batch 2, 2000 steps, one thread, 2026-12-19; seed 1000's AbsRel and δ1, then the three-video
 mean): training seed 0 gave 0.093, 0.901, 0.083 against the recipe's 0.091, 0.899, 0.082 run
-beside it; training seed 1 0.105, 0.876, 0.096 against 0.099, 0.897, 0.092 (the earlier probe).
+beside it (the probe of the paragraph on the decoder gave this recipe 0.093, 0.903, 0.088: it
+was another script, and that is the spread of such single runs); training seed 1 0.105, 0.876, 0.096 against 0.099, 0.897, 0.092 (the earlier probe).
 Nor did training without the augmentation (flip, scale, crop): seed 0 0.094, 0.901, and a
-three-video mean of 0.102. ALIAS_RESULTS
+three-video mean of 0.102; nor a stronger one, up-scales to 1.3 instead of 1.15 before the crop:
+0.111, 0.877, 0.099. ALIAS_RESULTS
 """)
 
 code("""
