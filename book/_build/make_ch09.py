@@ -778,6 +778,7 @@ from scdepth_mini.warp import inverse_warp
 
 ALIAS_FRAMES = range(1, 3) if FAST else range(1, 9)                # targets; both neighbours rebuild each
 FACTORS = 1.1 ** (np.arange(-7, 8) if FAST else np.arange(-14, 15) / 2)  # 0.51 ... 1.95, 1 among them
+TRUTH = int(np.argmin(np.abs(FACTORS - 1)))                         # the index of f = 1
 BINS = ((5, 10), (10, 20), (20, 40), (40, 80))
 n_alias = ALIAS_FRAMES[-1] + 2
 point = render_sequence("corridor", n_alias, 96, 320, seed=1000)
@@ -806,10 +807,9 @@ def best_factor_shares(imgs):
             errs.append(e / 2)
             seen.append(v)
         best = torch.as_tensor(FACTORS, dtype=torch.float32)[torch.stack(errs).argmin(0)]
-        truth = int(np.argmin(np.abs(FACTORS - 1)))
-        at_truth = errs[truth]
+        at_truth = errs[TRUTH]
         for lo, hi in BINS:  # static pixels in range that both neighbours see at the true depth
-            sel = (gt_depth[t:t + 1] >= lo) & (gt_depth[t:t + 1] < hi) & static[t:t + 1] & (seen[truth] > 0.5)
+            sel = (gt_depth[t:t + 1] >= lo) & (gt_depth[t:t + 1] < hi) & static[t:t + 1] & (seen[TRUTH] > 0.5)
             hits[(lo, hi)].append((best[sel].log().abs() <= np.log(1.1) + 1e-6).float())
             floor[(lo, hi)].append(at_truth[sel])
     return ({b: float(torch.cat(v).mean()) for b, v in hits.items()},
@@ -837,15 +837,17 @@ md("""
 Nearer than 20 m nine pixels in ten put their least error within 10 % of the truth whatever
 the images; beyond 20 m only about half to two thirds do on the point-sampled frames, and the
 error at the truth is two to three times the near one: the aliased pattern's mismatch. Averaged
-pixels help most; the 3×3 box recovers as much at 20 to 40 m and part of it beyond 40 m. Training with the box did
-not pay, though (the loss compared 3×3-blurred images, the networks still saw sharp ones; probes,
+pixels help most; the 3×3 box recovers as much at 20 to 40 m and part of it beyond 40 m.
+Training with the box did not pay, though (the loss compared 3×3-blurred images, the networks
+still saw sharp ones; probes,
 batch 2, 2000 steps, one thread, 2026-12-19; seed 1000's AbsRel and δ1, then the three-video
 mean): training seed 0 gave 0.093, 0.901, 0.083 against the recipe's 0.091, 0.899, 0.082 run
 beside it (the probe of the paragraph on the decoder gave this recipe 0.093, 0.903, 0.088: it
-was another script, and that is the spread of such single runs); training seed 1 0.105, 0.876, 0.096 against 0.099, 0.897, 0.092 (the earlier probe).
+was another script, and that is the spread of such single runs); training seed 1 0.105, 0.876,
+0.096 against 0.099, 0.897, 0.092 (the earlier probe).
 Nor did training without the augmentation (flip, scale, crop): seed 0 0.094, 0.901, and a
 three-video mean of 0.102; nor a stronger one, up-scales to 1.3 instead of 1.15 before the crop:
-0.111, 0.877, 0.099. ALIAS_RESULTS
+0.111, 0.877, 0.099.
 """)
 
 code("""
