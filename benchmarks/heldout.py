@@ -18,12 +18,12 @@ import torch
 def score(depth_net, cfg, eval_videos: int, frames: int = 40) -> dict:
     """Mean AbsRel / δ1 over ``eval_videos`` held-out videos of ``frames`` frames at the
     training size, seed 1000's AbsRel, and the mover's mean share of AbsRel."""
-    from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_sequence
+    from scdepth_mini.data import METRIC_DATASET, images_to_tensor, render_for
     from scdepth_mini.inference import predict_depths
     from scdepth_mini.metrics import depth_errors
     rows = []
     for k in range(eval_videos):
-        seq = render_sequence(cfg.scene, frames, cfg.height, cfg.width, seed=1000 + k, num_moving=cfg.num_moving)
+        seq = render_for(cfg, frames, 1000 + k)
         pred = predict_depths(depth_net, images_to_tensor(seq.images))  # once, for both figures
         err = depth_errors(torch.from_numpy(seq.depths)[:, None], pred, dataset=METRIC_DATASET[cfg.scene],
                            protocol="paper")

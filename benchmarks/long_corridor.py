@@ -84,7 +84,7 @@ Writes outputs/bench/corridor.json.
 Usage: python benchmarks/long_corridor.py [--steps 2000] [--size 96x320] [--num-scales 3] [--no-pyramid]
                                           [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
                                           [--ema 0.99] [--init-depth D] [--auto-mask] [--batch-size 2]
-                                          [--no-half-res-decoder]
+                                          [--no-half-res-decoder] [--antialias]
 (``--batch-size 4 --steps 800 --no-half-res-decoder``: the recipe before the sixth change.)
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
@@ -110,7 +110,8 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
                  pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False,
                  size: "tuple[int, int]" = (CORRIDOR["height"], CORRIDOR["width"]),
                  init_depth: "float | None" = None, auto_mask: bool = False,
-                 batch_size: int = CORRIDOR["batch_size"], half_res_decoder: bool = False) -> "tuple[dict, dict]":
+                 batch_size: int = CORRIDOR["batch_size"], half_res_decoder: bool = False,
+                 antialias: bool = False) -> "tuple[dict, dict]":
     """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
     AbsRel sits (``where_the_error_sits``). ``size``: (H, W) of training and of every held-out
     video (the same field of view at any size, ``scenes.intrinsics``)."""
@@ -121,7 +122,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
     cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "height": size[0], "width": size[1], "steps": steps,
                                              "train_sequences": train_sequences, "lr": lr, "pose_lr": pose_lr, "ema": ema,
                                              "init_depth": init_depth, "batch_size": batch_size,
-                                             "half_res_decoder": half_res_decoder})
+                                             "half_res_decoder": half_res_decoder, "antialias": antialias})
     cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle, pyramid=pyramid,
                                           use_auto_mask=auto_mask))
     t0 = time.perf_counter()
@@ -144,6 +145,7 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
                                 f"{'' if auto_mask else 'no auto-mask, '}"
                                 f"batch {cfg.batch_size}, "
                                 f"{'half-size decoder, ' if half_res_decoder else ''}"
+                                f"{'area-sampled pixels, ' if antialias else ''}"
                                 f"{cfg.train_frames} frames from {train_sequences} layout(s)"}, where_the_error_sits(res, cfg)
 
 
@@ -157,16 +159,16 @@ def where_the_error_sits(res, cfg) -> dict:
     the trained networks and for the true depth and poses; and, for the same layout with the car
     parked, that error on its pixels within 4 m at 1/k of the size (heldout.error_split,
     mover_bias_by_depth, mover_landscape; book chapter 9 plots them)."""
-    from scdepth_mini.data import images_to_tensor, render_sequence
+    from scdepth_mini.data import images_to_tensor, render_for
     from scdepth_mini.inference import predict_depths
-    seq = render_sequence(cfg.scene, 40, cfg.height, cfg.width, seed=1000, num_moving=cfg.num_moving)
+    seq = render_for(cfg, 40, 1000)
     pred = predict_depths(res.depth_net, images_to_tensor(seq.images))
     split = error_split(pred, seq.depths, seq.motion_masks)
     rounded = {"abs_rel": round(split["abs_rel"], 4),
                "frames": [{k: round(v, 4) for k, v in f.items()} for f in split["frames"]],
                "parts": [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in p.items()} for p in split["parts"]]}
     bias = [{**b, "log_bias": round(b["log_bias"], 4)} for b in mover_bias_by_depth(pred, seq.depths, seq.motion_masks)]
-    parked = render_sequence(cfg.scene, 40, cfg.height, cfg.width, seed=1000, num_moving=cfg.num_moving, object_speed=0.0)
+    parked = render_for(cfg, 40, 1000, object_speed=0.0)
     basin = {str(k): mover_landscape(*true_networks(parked), parked, cfg.loss, BASIN_FACTORS, 0.02, k, (0.0, 4.0))
              for k in BASIN_SCALES}
     return {"seed1000_split": rounded, "car_bias_by_depth": bias,
@@ -197,11 +199,14 @@ def main(argv=None) -> None:
     ap.add_argument("--batch-size", type=int, default=2, help="snippets per step (the ablation and bounds: 4)")
     ap.add_argument("--half-res-decoder", action=argparse.BooleanOptionalAction, default=True,
                     help="DepthNet's decoder stops at half size (TrainConfig.half_res_decoder; not the release)")
+    ap.add_argument("--antialias", action="store_true",
+                    help="area-sampled pixels in every render, training and held-out (TrainConfig.antialias)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
                                     args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid, args.size,
-                                    args.init_depth, args.auto_mask, args.batch_size, args.half_res_decoder)
+                                    args.init_depth, args.auto_mask, args.batch_size, args.half_res_decoder,
+                                    args.antialias)
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

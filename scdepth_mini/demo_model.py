@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 import scdepth_mini.checkpoint as ckpt
-from scdepth_mini.data import images_to_tensor, normalize, render_sequence
+from scdepth_mini.data import images_to_tensor, normalize, render_for
 from scdepth_mini.evaluate import evaluate_networks
 from scdepth_mini.objective import pair_terms
 from scdepth_mini.inference import inference_rotations, predict_depths, predict_relative_poses
@@ -91,7 +91,7 @@ def run_model_demo(out_dir, scene: str = "corridor", train_steps: int = 0,
     out = Path(out_dir)
     depth_net, pose_net, cfg, history, validation = _networks(scene, train_steps, out, progress)
     ev = evaluate_networks(depth_net, pose_net, cfg, scene, EVAL_FRAMES, EVAL_SEED)
-    seq = render_sequence(scene, EVAL_FRAMES, cfg.height, cfg.width, seed=EVAL_SEED, num_moving=cfg.num_moving)
+    seq = render_for(cfg, EVAL_FRAMES, EVAL_SEED, scene)
     title = (f"{scene} {cfg.height}×{cfg.width}, {cfg.steps} steps — held-out AbsRel {ev.errors['abs_rel']:.3f}, "
              f"δ1 {ev.errors['a1']:.3f}")
     depth_fig = save_figure(image_grid(_depth_panels(depth_net, pose_net, cfg, seq), ncols=4, title=title),

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, render_sequence
+from scdepth_mini.data import METRIC_DATASET, SCENES, images_to_tensor, render_for
 from scdepth_mini.metrics import DepthErrorSum, ScaleConsistency, depth_consistency
 from scdepth_mini.metrics.trajectory import inverse_poses
 from scdepth_mini.inference import inference_rotations, predict_depths, predict_relative_poses
@@ -89,7 +89,7 @@ def evaluate_networks(depth_net, pose_net, cfg, scene: "str | None" = None, fram
         raise ValueError(f"scene: these networks were trained on data={cfg.data!r}, which holds no ground truth "
                          f"to evaluate on; name a synthetic scene ({', '.join(SCENES)}) to test them there")
     scene = scene or cfg.scene
-    seq = render_sequence(scene, frames, cfg.height, cfg.width, seed=seed, num_moving=cfg.num_moving)
+    seq = render_for(cfg, frames, seed, scene)
     rel = None
     if getattr(cfg, "pose_source", "net") == "gt":  # PoseNet never trained: the poses the run warped with
         rel = np.concatenate([np.eye(4)[None], inverse_poses(seq.T_w_c[:-1]) @ seq.T_w_c[1:]])

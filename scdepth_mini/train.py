@@ -57,6 +57,7 @@ class TrainConfig:
     val_frames: int = 24             # held-out frames (another seed) for validation
     offset: int = 1                  # sources at t ± offset
     num_moving: int = 1              # independently moving objects in the scene
+    antialias: bool = False          # area-sampled pixels in the renders (render_sequence); False: one ray each
     encoder: str = "tiny"            # DepthNet encoder: "tiny" | "resnet18" | "resnet50"
     pose_encoder: str = "tiny"       # PoseNet encoder: "tiny" | "resnet18"
     batch_size: int = 4
@@ -98,6 +99,7 @@ class TrainConfig:
         if self.init_depth is not None:
             depth_to_logit(self.init_depth, name="TrainConfig.init_depth")
         validation.flag("TrainConfig.half_res_decoder", self.half_res_decoder)
+        validation.flag("TrainConfig.antialias", self.antialias)
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:
@@ -107,6 +109,9 @@ class TrainConfig:
         if self.data is not None:
             if not (isinstance(self.data, str) and self.data):
                 raise ValueError(f"TrainConfig.data: expected a path (str) or None, got {self.data!r}")
+            if self.antialias:
+                raise ValueError(f"TrainConfig.antialias: renders the synthetic scenes' pixels; data={self.data!r} "
+                                 "is read from files, not rendered (leave antialias False)")
             for name in ("rectify", "pose_source"):
                 if getattr(self, name) == "gt":
                     raise ValueError(f"TrainConfig.{name}: 'gt' needs ground-truth poses, which data={self.data!r} "

@@ -179,6 +179,7 @@ def test_progress_bar_runs(capsys):
     (dict(num_moving=-1), "num_moving"),
     (dict(speed=0.0), "speed"),
     (dict(seed=-1), "seed"),
+    (dict(antialias=1), "antialias"),
 ])
 def test_bad_inputs(kwargs, name):
     args = dict(scene="corridor", num_frames=4, height=16, width=32) | kwargs

@@ -168,6 +168,33 @@ def test_half_res_decoder_reaches_the_networks_and_the_checkpoint(tmp_path):
     assert cfg.half_res_decoder is True and loaded.decoder.first_level == 1
 
 
+def test_antialias_renders_the_training_and_held_out_videos_area_sampled(tmp_path):
+    """TrainConfig.antialias reaches every render of a run (training layouts, validation, the
+    evaluation's held-out video) through data.render_for; the CLI's --antialias lands in the
+    checkpoint; a config saved before the field existed reads as point-sampled."""
+    import numpy as np
+
+    from scdepth_mini import cli
+    from scdepth_mini.data import render_for, render_sequence, training_datasets
+    cfg = tiny(antialias=True, train_frames=6, train_sequences=2, num_moving=1)
+    train_set, val_seq = training_datasets(cfg)
+    for seq, seed, n in [(train_set.videos[1], 1, 3), (val_seq, 1000, 4)]:
+        assert seq.params["antialias"] is True
+        np.testing.assert_array_equal(seq.images, render_sequence("corridor", n, 64, 96, seed, antialias=True).images)
+    point = render_for(tiny(num_moving=1), 4, 1000)
+    assert point.params["antialias"] is False and not np.array_equal(point.images, val_seq.images)
+    np.testing.assert_array_equal(point.depths, val_seq.depths)
+    with pytest.raises(ValueError, match="TrainConfig.antialias: expected True or False, got 1"):
+        tiny(antialias=1)
+    with pytest.raises(ValueError, match="TrainConfig.antialias: renders the synthetic scenes' pixels; data="):
+        tiny(antialias=True, data=str(tmp_path))
+    old = {k: v for k, v in tiny().to_dict().items() if k != "antialias"}
+    assert TrainConfig.from_dict(old).antialias is False
+    assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
+                     "--antialias"]) == 0
+    assert load_checkpoint(tmp_path / "last.pt")[2].antialias is True
+
+
 def test_resume_splits_a_one_group_optimizer_state():
     """A checkpoint's Adam state from before PoseNet had its own group (one group over DepthNet's
     then PoseNet's parameters) loads into the two-group optimiser: the same moments per

@@ -123,7 +123,7 @@ def scaled_prediction(pred, gt):
 def _train(args) -> int:
     def body():
         from scdepth_mini import checkpoint
-        from scdepth_mini.data import images_to_tensor, render_sequence
+        from scdepth_mini.data import images_to_tensor, render_for
         from scdepth_mini.inference import predict_depths
         from scdepth_mini.train import load_checkpoint
         from scdepth_mini.viz.rerun_log import default_blueprint, log_sequence, log_training
@@ -135,7 +135,7 @@ def _train(args) -> int:
             raise ValueError(f"--checkpoint: trained on data={cfg.data!r}, which has no ground truth to draw beside "
                              f"its depth; `scdepth-mini predict --checkpoint {args.checkpoint} --data ...` "
                              "writes its depth maps")
-        seq = render_sequence(cfg.scene, args.frames, cfg.height, cfg.width, args.seed, num_moving=cfg.num_moving)
+        seq = render_for(cfg, args.frames, args.seed)
         pred = predict_depths(depth_net, images_to_tensor(seq.images))[:, 0].numpy()
         pred, s = scaled_prediction(pred, seq.depths)
         rec = _recording(args, default_blueprint(pred=True, curves=True))

@@ -5,7 +5,8 @@ world direction ``R_w_c @ K^-1 [u, v, 1]``. Because the camera-frame direction h
 the ray parameter ``t`` of a hit IS its z-depth; no conversion from ray length is needed.
 
 Primitives (frozen dataclasses): ``intersect(o, d) -> t`` (inf = miss),
-``surface(p, light) -> (n . light, texture coordinates)`` at hit points p (M,3) and
+``surface(p) -> (unit normals n (M,3), texture coordinates q (M,3), dq/dp)`` at hit points
+p (M,3), dq/dp the Jacobian of q in world metres, (3,3) shared or (M,3,3), and
 ``distance(p) -> (M,)``, the unsigned Euclidean distance of world points p (M,3) to the
 primitive's surface (the whole unbounded surface for planes and cylinders);
 ``surface_distance(prims, p)`` is the minimum over a list of primitives:
@@ -20,6 +21,16 @@ primitive's surface (the whole unbounded surface for planes and cylinders);
 Textures are sums of smooth sinusoids of the 3-D texture coordinate (``Material``);
 shading is a half-Lambert term of the surface normal, so a surface point has one colour
 whatever camera looks at it.
+
+Pixels can be area-sampled, as a camera's are: ``shade`` with ``pixel_steps`` box-filters
+every sinusoid over the pixel's footprint on the surface, analytically. A wave whose
+phase changes by a_u and a_v (rad) per pixel step along u and v keeps
+``sinc(a_u / 2 pi) sinc(a_v / 2 pi)`` of its amplitude (``np.sinc``; the mean of a sinusoid
+over the pixel square), the steps from ray differentials: the hit point moves by
+``dp/du = t (d_u - d (n . d_u) / (n . d))`` on the tangent plane, ``d_u = R_w_c K^-1 e_u``.
+Without it the caster point-samples one ray through the pixel centre and a texture finer
+than a pixel aliases: it shimmers instead of moving with the surface. Depth is always the
+point sample at the pixel centre.
 """
 from __future__ import annotations
 
@@ -67,10 +78,17 @@ def make_material(rng: np.random.Generator, base, wavelengths=(0.3, 4.0), num_wa
     return Material(np.asarray(base, float), freqs, rng.uniform(0, 2 * np.pi, num_waves), hues * amps[:, None])
 
 
-def texture(mat: Material, q: np.ndarray) -> np.ndarray:
-    """Evaluate ``mat`` at texture coordinates q (M,3) -> rgb (M,3) float32, about [0, 1]."""
-    phase = q.astype(np.float32) @ mat.freqs.T.astype(np.float32) + mat.phases.astype(np.float32)  # (M,K)
-    return np.sin(phase) @ mat.colours.astype(np.float32) + mat.base.astype(np.float32)
+def texture(mat: Material, q: np.ndarray, footprint: tuple[np.ndarray, ...] = ()) -> np.ndarray:
+    """Evaluate ``mat`` at texture coordinates q (M,3) -> rgb (M,3) float32, about [0, 1].
+
+    ``footprint``: the change of q (M,3) per pixel step along each image axis; each wave
+    is then averaged over the pixel (amplitude times ``sinc``, module docstring).
+    """
+    freqs = mat.freqs.T.astype(np.float32)  # (3,K)
+    wave = np.sin(q.astype(np.float32) @ freqs + mat.phases.astype(np.float32))  # (M,K)
+    for dq in footprint:
+        wave *= np.sinc(dq.astype(np.float32) @ (freqs / np.float32(2 * np.pi)))
+    return wave @ mat.colours.astype(np.float32) + mat.base.astype(np.float32)
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,8 +103,8 @@ class Plane:
         t = float(self.offset - self.normal_w @ o) / (d @ self.normal_w.astype(d.dtype))
         return np.where(t > _EPS, t, np.inf)
 
-    def surface(self, p, light):
-        return np.full(len(p), float(self.normal_w @ light), p.dtype), p
+    def surface(self, p):
+        return np.broadcast_to(self.normal_w.astype(p.dtype), p.shape), p, np.eye(3, dtype=p.dtype)
 
     def distance(self, p):
         return np.abs(p @ self.normal_w - self.offset)
@@ -111,11 +129,15 @@ class Cylinder:
         t = (-b + root) / a if self.inside else (-b - root) / a
         return np.where((disc >= 0) & (t > _EPS), t, np.inf)
 
-    def surface(self, p, light):
+    def surface(self, p):
         x, z = p[:, 0] - self.centre_xz[0], p[:, 2] - self.centre_xz[1]
-        r = np.hypot(x, z)
-        n_dot_l = (x * float(light[0]) + z * float(light[2])) / r * (-1.0 if self.inside else 1.0)
-        return n_dot_l, np.stack([r, p[:, 1], self.radius * np.arctan2(z, x)], axis=-1)
+        r, zero = np.hypot(x, z), np.zeros_like(x)
+        radial = np.stack([x / r, zero, z / r], axis=-1)  # (M,3) unit, outwards
+        arc = self.radius / r  # q = (r, y, radius * atan2(z, x))
+        dq_dp = np.stack([radial, np.stack([zero, zero + 1, zero], -1),
+                          np.stack([-arc * z / r, zero, arc * x / r], -1)], axis=1)  # (M,3,3)
+        q = np.stack([r, p[:, 1], self.radius * np.arctan2(z, x)], axis=-1)
+        return (-radial if self.inside else radial), q, dq_dp
 
     def distance(self, p):
         return np.abs(np.hypot(p[:, 0] - self.centre_xz[0], p[:, 2] - self.centre_xz[1]) - self.radius)
@@ -146,12 +168,13 @@ class Box:
                 t_far = np.minimum(t_far, np.maximum(ta, tb))
         return np.where((t_near <= t_far) & (t_near > _EPS), t_near, np.inf)
 
-    def surface(self, p, light):
-        local = (p - self.centre.astype(p.dtype)) @ self.R_w_b.astype(p.dtype)  # (M,3) box frame
+    def surface(self, p):
+        R = self.R_w_b.astype(p.dtype)
+        local = (p - self.centre.astype(p.dtype)) @ R  # (M,3) box frame
         rel = local / self.half.astype(p.dtype)  # the hit face has |rel| = 1 on its axis
         mag = np.abs(rel)
         n_b = np.where(mag >= mag.max(axis=1, keepdims=True), np.sign(rel), 0)  # (M,3) face normal
-        return n_b @ (self.R_w_b.T @ light).astype(p.dtype), local
+        return n_b @ R.T, local, R.T
 
     def distance(self, p):
         q = np.abs((p - self.centre) @ self.R_w_b) - self.half  # (M,3) box frame, > 0 outside a slab
@@ -179,9 +202,9 @@ class Sphere:
         t = (-b - np.sqrt(np.maximum(disc, 0.0))) / a
         return np.where((disc >= 0) & (t > _EPS), t, np.inf)
 
-    def surface(self, p, light):
+    def surface(self, p):
         rel = p - self.centre.astype(p.dtype)
-        return rel @ (light / self.radius).astype(p.dtype), rel
+        return rel / np.float32(self.radius), rel, np.eye(3, dtype=p.dtype)
 
     def distance(self, p):
         return np.abs(np.linalg.norm(p - self.centre, axis=1) - self.radius)
@@ -247,17 +270,35 @@ def cast(prims, origin: np.ndarray, dirs: np.ndarray, windows) -> tuple[np.ndarr
     return t_best, idx
 
 
-def shade(prims, origin: np.ndarray, dirs: np.ndarray, t: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """Colour of every hit: texture * (0.75 + 0.25 n.L) (1 when unlit). Returns (H,W,3) float32 in about [0, 1]."""
+def shade(prims, origin: np.ndarray, dirs: np.ndarray, t: np.ndarray, idx: np.ndarray,
+          pixel_steps: np.ndarray | None = None) -> np.ndarray:
+    """Colour of every hit: texture * (0.75 + 0.25 n.L) (1 when unlit). Returns (H,W,3) float32 in about [0, 1].
+
+    ``pixel_steps`` (2,3): the world ray-direction change per pixel along u and along v
+    (``R_w_c K^-1`` columns 0 and 1); given, every pixel is box-filtered (module docstring).
+    """
     rgb = np.zeros((idx.size, 3), np.float32)
     flat = idx.ravel()
     order = np.argsort(flat, kind="stable")  # pixels grouped by primitive
     ends = np.cumsum(np.bincount(flat + 1, minlength=len(prims) + 1))
-    p_all = origin.astype(dirs.dtype) + t.reshape(-1, 1) * dirs.reshape(-1, 3)  # (HW,3) world hit points
+    d_all = dirs.reshape(-1, 3)
+    p_all = origin.astype(dirs.dtype) + t.reshape(-1, 1) * d_all  # (HW,3) world hit points
     for k in np.flatnonzero(np.diff(ends)):
         sel = order[ends[k]:ends[k + 1]]
-        p = p_all[sel]
-        n_dot_l, q = prims[k].surface(p, LIGHT_W)
-        lam = 0.75 + 0.25 * n_dot_l if prims[k].lit else np.ones_like(n_dot_l)
-        rgb[sel] = texture(prims[k].mat, q) * lam[:, None]
+        normal, q, dq_dp = prims[k].surface(p_all[sel])
+        lam = 0.75 + 0.25 * (normal @ LIGHT_W.astype(normal.dtype)) if prims[k].lit else np.ones(len(sel), np.float32)
+        footprint = () if pixel_steps is None else _footprint(normal, d_all[sel], t.ravel()[sel], dq_dp, pixel_steps)
+        rgb[sel] = texture(prims[k].mat, q, footprint) * lam[:, None]
     return rgb.reshape(idx.shape + (3,))
+
+
+def _footprint(normal, d, t, dq_dp, pixel_steps):
+    """Change of texture coordinates per pixel step (one (M,3) per image axis) on the tangent plane."""
+    # n faces the camera, so n . d < 0 on every visible hit; a grazing ray (n . d -> 0) gets a
+    # huge but finite footprint (its texture averages out), never a division by zero
+    n_dot_d = np.minimum(np.einsum("mi,mi->m", normal, d), -1e-6)
+    out = []
+    for step in np.asarray(pixel_steps, d.dtype):
+        dp = t[:, None] * (step - d * ((normal @ step) / n_dot_d)[:, None])  # (M,3) world metres
+        out.append(np.matmul(dq_dp, dp[..., None])[..., 0])
+    return tuple(out)

@@ -146,7 +146,14 @@ def training_datasets(cfg, report=None) -> "tuple[SnippetDataset, object]":
             report(found.note)
         return snippets(found.train, cfg.augment), (snippets(found.val, False) if found.val else None)
     n = cfg.train_frames // cfg.train_sequences
-    videos = [render_sequence(cfg.scene, n, h, w, seed=cfg.seed + v, num_moving=cfg.num_moving)
-              for v in range(cfg.train_sequences)]
-    val_seq = render_sequence(cfg.scene, cfg.val_frames, h, w, seed=cfg.seed + 1000, num_moving=cfg.num_moving)
-    return snippets(videos, cfg.augment), val_seq
+    videos = [render_for(cfg, n, cfg.seed + v) for v in range(cfg.train_sequences)]
+    return snippets(videos, cfg.augment), render_for(cfg, cfg.val_frames, cfg.seed + 1000)
+
+
+def render_for(cfg, frames: int, seed: int, scene: "str | None" = None, **options):
+    """``frames`` frames of layout ``seed`` rendered as a ``TrainConfig`` renders its data: at
+    ``cfg.height`` x ``cfg.width``, with ``cfg.num_moving`` moving objects and ``cfg.antialias``
+    pixels (point-sampled when ``cfg`` has no such field); ``scene`` defaults to ``cfg.scene``,
+    ``options`` go to ``render_sequence``."""
+    return render_sequence(scene or cfg.scene, frames, cfg.height, cfg.width, seed=seed, num_moving=cfg.num_moving,
+                           antialias=getattr(cfg, "antialias", False), **options)

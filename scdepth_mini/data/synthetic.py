@@ -109,8 +109,11 @@ def _gains(seed, num_frames, amplitude):
     return 1.0 + amplitude * np.sin(2 * np.pi * np.arange(num_frames) / rng.uniform(20, 40) + rng.uniform(0, 2 * np.pi))
 
 
-def _render_frame(static, movers, frame, T_w_c, K, rays_c):
-    """Ray cast one frame -> (rgb (H,W,3) float32, depth (H,W) float32, moving mask (H,W) bool)."""
+def _render_frame(static, movers, frame, T_w_c, K, rays_c, antialias=False):
+    """Ray cast one frame -> (rgb (H,W,3) float32, depth (H,W) float32, moving mask (H,W) bool).
+
+    ``antialias``: box-filter the textures over each pixel (``raycast.shade``); else point-sample.
+    """
     prims = static + [m.place(frame) for m in movers]
     dirs_w = rays_c @ T_w_c[:3, :3].T.astype(np.float32)  # (H,W,3); ray parameter t = z-depth
     origin = T_w_c[:3, 3].copy()
@@ -118,13 +121,14 @@ def _render_frame(static, movers, frame, T_w_c, K, rays_c):
     t, idx = cast(prims, origin, dirs_w, windows)
     if not np.isfinite(t).all():
         raise RuntimeError(f"{(~np.isfinite(t)).sum()} rays hit nothing at frame {frame} (scene bug)")
-    return shade(prims, origin, dirs_w, t, idx), t, idx >= len(static)
+    steps = (T_w_c[:3, :3] @ np.linalg.inv(K)[:, :2]).T if antialias else None  # (2,3) per pixel along u, v
+    return shade(prims, origin, dirs_w, t, idx, steps), t, idx >= len(static)
 
 
 def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: int = 0, *,
                     num_moving: int | None = None, static_spans: SequenceABC[tuple[int, int]] = (),
                     brightness_change: float = 0.0, speed: float | None = None,
-                    object_speed: float = 1.0, progress: bool = False) -> Sequence:
+                    object_speed: float = 1.0, antialias: bool = False, progress: bool = False) -> Sequence:
     """Render ``num_frames`` frames of ``scene`` at ``height`` x ``width`` pixels.
 
     Args:
@@ -138,6 +142,11 @@ def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: 
             room the whole path, rotation included, is sped up by speed / 0.03).
         object_speed: factor on every moving object's own speed (1 = the layout's; 0 = the
             objects stand still; negative reverses them).
+        antialias: area-sample each pixel: textures box-filtered over its footprint, as a
+            camera's pixel integrates light (``raycast``'s docstring). Default False: one
+            ray through the pixel centre, which aliases textures finer than a pixel (far
+            surfaces; book ch09), and what every figure of the project is measured with.
+            Depth is the centre's either way.
         progress: show a tqdm progress bar.
 
     Returns:
@@ -148,6 +157,8 @@ def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: 
     spans = _check_args(scene, num_frames, height, width, seed, num_moving, static_spans, brightness_change, speed)
     if isinstance(object_speed, bool) or not isinstance(object_speed, (int, float)) or not np.isfinite(object_speed):
         raise ValueError(f"object_speed must be a finite number (1 = the layout's speed), got {object_speed!r}")
+    if not isinstance(antialias, (bool, np.bool_)):
+        raise ValueError(f"antialias must be True or False, got {antialias!r}")
     speed = DEFAULT_SPEED[scene] if speed is None else float(speed)
     step = speed if scene == "corridor" else speed / DEFAULT_SPEED["room"]
     taus, static_frames = _path_times(num_frames, spans, step)
@@ -164,10 +175,10 @@ def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: 
         from tqdm.auto import tqdm
         frames = tqdm(frames, desc=f"render {scene}")
     for i in frames:
-        rgb, depths[i], masks[i] = _render_frame(static, movers, i, T_w_c[i], K, rays_c)
+        rgb, depths[i], masks[i] = _render_frame(static, movers, i, T_w_c[i], K, rays_c, bool(antialias))
         images[i] = np.clip(rgb * float(255.0 * gains[i]) + 0.5, 0, 255).astype(np.uint8)
     args = dict(num_moving=num_moving, static_spans=spans, brightness_change=float(brightness_change), speed=speed,
-                object_speed=float(object_speed))
+                object_speed=float(object_speed), antialias=bool(antialias))
     return Sequence(images, depths, T_w_c, K, masks, scene, int(seed), MAX_DEPTH[scene], gains, static_frames, args)
 
 
