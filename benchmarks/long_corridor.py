@@ -74,7 +74,9 @@ Not better (probes, one thread, 2026-12-19, training seed 0, against the recipe 
 seed 1000 0.091, δ1 0.899, three-video mean 0.082): the loss comparing images blurred by a 3x3
 box against the renderer's aliasing of far textures (book chapter 9) 0.093, 0.901, 0.083 (seed 1:
 0.105, 0.876, 0.096); no augmentation 0.094, 0.901, 0.102; up-scales to 1.3 (not 1.15) before
-the crop 0.111, 0.877, 0.099.
+the crop 0.111, 0.877, 0.099; SSIM weight 0.7 (not 0.85) 0.091, 0.909, 0.087; area-sampled
+renders everywhere (``--antialias``, TrainConfig.antialias) 0.090, 0.901, 0.084 (seed 1: 0.108,
+0.880, 0.102), four point samples averaged per pixel 0.086, 0.907, 0.079.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;

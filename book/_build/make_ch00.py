@@ -109,7 +109,9 @@ CELLS = [
     Real videos have no ground-truth depth at every pixel. Our ray-cast scenes do: every frame
     comes with RGB, z-depth, the camera pose, $K$ and a mask of independently moving objects. Two
     scenes imitate the paper's data sets: `corridor` (a KITTI-like drive) and `room` (an NYU-like
-    hand-held camera).
+    hand-held camera). Each pixel gets the colour of the one ray through its centre; a camera's
+    pixel averages the light over its area, and `render_sequence(..., antialias=True)` does that
+    too (chapter 9 shows what the difference does to far surfaces).
     """),
     code(r"""
     seq = render_sequence("corridor", NUM_FRAMES, 128, 416, seed=0)

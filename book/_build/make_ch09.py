@@ -765,9 +765,11 @@ The cell below asks the loss itself. With seed 1000's true depth and poses, each
 depth is scaled by factors f from 0.5 to 2 and both neighbours rebuild the target: at which f is
 Eq. 2's error of that pixel least? Where the picture is faithful that is f = 1 for nearly every
 pixel; the bars show the share of pixels whose best f lies within 10 % of the truth, for the
-point-sampled frames the networks train on, for the same frames rendered at twice the size
-and averaged over 2×2 blocks (a camera's pixel), and for the point-sampled frames blurred by a
-3×3 box (something training could do: the loss would compare blurred images).
+point-sampled frames the networks train on, for the same frames area-sampled
+(`render_sequence(..., antialias=True)`: the renderer averages each texture wave over the
+pixel's footprint on the surface, as a camera's pixel collects light over its area), and for
+the point-sampled frames blurred by a 3×3 box (something training could do: the loss would
+compare blurred images).
 """)
 
 code("""
@@ -782,9 +784,9 @@ TRUTH = int(np.argmin(np.abs(FACTORS - 1)))                         # the index 
 BINS = ((5, 10), (10, 20), (20, 40), (40, 80))
 n_alias = ALIAS_FRAMES[-1] + 2
 point = render_sequence("corridor", n_alias, 96, 320, seed=1000)
-double = render_sequence("corridor", n_alias, 192, 640, seed=1000)   # the same frames at twice the size
+area = render_sequence("corridor", n_alias, 96, 320, seed=1000, antialias=True)  # same depth, poses, masks
 variants = {"point-sampled (as trained)": images_to_tensor(point.images),
-            "2x2-averaged (a camera's pixel)": F.avg_pool2d(images_to_tensor(double.images), 2)}
+            "area-sampled (a camera's pixel)": images_to_tensor(area.images)}
 variants["point-sampled, 3x3 box"] = F.avg_pool2d(F.pad(variants["point-sampled (as trained)"], (1,) * 4,
                                                         mode="replicate"), 3, 1)
 K_alias = torch.as_tensor(point.K, dtype=torch.float32)
@@ -836,18 +838,26 @@ plt.show()
 md("""
 Nearer than 20 m nine pixels in ten put their least error within 10 % of the truth whatever
 the images; beyond 20 m only about half to two thirds do on the point-sampled frames, and the
-error at the truth is two to three times the near one: the aliased pattern's mismatch. Averaged
-pixels help most; the 3×3 box recovers as much at 20 to 40 m and part of it beyond 40 m.
-Training with the box did not pay, though (the loss compared 3×3-blurred images, the networks
-still saw sharp ones; probes,
-batch 2, 2000 steps, one thread, 2026-12-19; seed 1000's AbsRel and δ1, then the three-video
-mean): training seed 0 gave 0.093, 0.901, 0.083 against the recipe's 0.091, 0.899, 0.082 run
-beside it (the probe of the paragraph on the decoder gave this recipe 0.093, 0.903, 0.088: it
-was another script, and that is the spread of such single runs); training seed 1 0.105, 0.876,
-0.096 against 0.099, 0.897, 0.092 (the earlier probe).
-Nor did training without the augmentation (flip, scale, crop): seed 0 0.094, 0.901, and a
-three-video mean of 0.102; nor a stronger one, up-scales to 1.3 instead of 1.15 before the crop:
-0.111, 0.877, 0.099.
+error at the truth is two to three times the near one: the aliased pattern's mismatch.
+Area-sampled pixels lift the far shares to about 0.62 and 0.74 and cut the error at the truth
+by about a third; the 3×3 box recovers as much at 20 to 40 m and a little less beyond 40 m.
+Training on area-sampled videos did not pay, though (what `benchmarks/long_corridor.py
+--antialias` runs: training, validation and scoring all area-sampled; probes, batch 2, 2000 steps,
+one thread, 2026-12-19; seed 1000's AbsRel and δ1, then the three-video mean): training seed 0
+gave 0.090, 0.901, 0.084 against the recipe's 0.091, 0.899, 0.082, training seed 1 0.108, 0.880,
+0.102 against an earlier probe's 0.099, 0.897, 0.092; four point samples averaged per pixel
+(which smooths the edges of objects too), seed 0: 0.086, 0.907, 0.079. Beyond 20 m lie only a seventh of seed
+1000's pixels and a fifth of its AbsRel (0.018 of 0.090: the split below), and their better
+signal did not show in 2000 steps. So the renderer keeps one ray per pixel by default, and every
+figure in this book is measured that way; `antialias=True` is there for your own experiments.
+Nor did training with the box pay (the loss compared 3×3-blurred images, the networks still
+saw sharp ones; the same kind of probes): training seed 0 gave 0.093, 0.901, 0.083 (the
+recipe's 0.091, 0.899, 0.082 above was its run beside these; the probe of the paragraph on the
+decoder gave it 0.093, 0.903, 0.088: another script, and the spread of such single runs),
+training seed 1 0.105, 0.876, 0.096. Nor did training without the augmentation (flip, scale,
+crop): seed 0 0.094, 0.901, and a three-video mean of 0.102; nor a stronger one, up-scales to
+1.3 instead of 1.15 before the crop: 0.111, 0.877, 0.099; nor a lighter structural term in
+Eq. 2 (weight 0.7 instead of 0.85): 0.091, 0.909, 0.087.
 """)
 
 code("""

@@ -300,5 +300,5 @@ def _footprint(normal, d, t, dq_dp, pixel_steps):
     out = []
     for step in np.asarray(pixel_steps, d.dtype):
         dp = t[:, None] * (step - d * ((normal @ step) / n_dot_d)[:, None])  # (M,3) world metres
-        out.append(np.matmul(dq_dp, dp[..., None])[..., 0])
+        out.append(dp @ dq_dp.T if dq_dp.ndim == 2 else np.einsum("mij,mj->mi", dq_dp, dp))
     return tuple(out)
