@@ -22,15 +22,11 @@ Textures are sums of smooth sinusoids of the 3-D texture coordinate (``Material`
 shading is a half-Lambert term of the surface normal, so a surface point has one colour
 whatever camera looks at it.
 
-Pixels can be area-sampled, as a camera's are: ``shade`` with ``pixel_steps`` box-filters
-every sinusoid over the pixel's footprint on the surface, analytically. A wave whose
-phase changes by a_u and a_v (rad) per pixel step along u and v keeps
-``sinc(a_u / 2 pi) sinc(a_v / 2 pi)`` of its amplitude (``np.sinc``; the mean of a sinusoid
-over the pixel square), the steps from ray differentials: the hit point moves by
-``dp/du = t (d_u - d (n . d_u) / (n . d))`` on the tangent plane, ``d_u = R_w_c K^-1 e_u``.
-Without it the caster point-samples one ray through the pixel centre and a texture finer
-than a pixel aliases: it shimmers instead of moving with the surface. Depth is always the
-point sample at the pixel centre.
+Pixels are point-sampled (one ray through the centre: textures finer than a pixel alias)
+unless ``shade`` gets ``pixel_steps``: then every wave is box-filtered over the pixel, its
+amplitude times ``sinc(a_u / 2 pi) sinc(a_v / 2 pi)`` (``np.sinc``), a_u, a_v its phase change
+per pixel step, from the hit's ray differential on the tangent plane
+``dp/du = t (d_u - d (n . d_u) / (n . d))``, ``d_u = R_w_c K^-1 e_u``. Depth stays the centre's.
 """
 from __future__ import annotations
 
