@@ -29,6 +29,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from scdepth_mini import validate
+
 from .raycast import cast, screen_windows, shade
 from .scenes import (DEFAULT_NUM_MOVING, DEFAULT_SIZES, DEFAULT_SPEED, MAX_DEPTH, build_layout,
                      camera_pose, intrinsics, path_params)
@@ -157,8 +159,7 @@ def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: 
     spans = _check_args(scene, num_frames, height, width, seed, num_moving, static_spans, brightness_change, speed)
     if isinstance(object_speed, bool) or not isinstance(object_speed, (int, float)) or not np.isfinite(object_speed):
         raise ValueError(f"object_speed must be a finite number (1 = the layout's speed), got {object_speed!r}")
-    if not isinstance(antialias, (bool, np.bool_)):
-        raise ValueError(f"antialias must be True or False, got {antialias!r}")
+    validate.flag("antialias", antialias)
     speed = DEFAULT_SPEED[scene] if speed is None else float(speed)
     step = speed if scene == "corridor" else speed / DEFAULT_SPEED["room"]
     taus, static_frames = _path_times(num_frames, spans, step)
@@ -175,10 +176,10 @@ def render_sequence(scene: str, num_frames: int, height: int, width: int, seed: 
         from tqdm.auto import tqdm
         frames = tqdm(frames, desc=f"render {scene}")
     for i in frames:
-        rgb, depths[i], masks[i] = _render_frame(static, movers, i, T_w_c[i], K, rays_c, bool(antialias))
+        rgb, depths[i], masks[i] = _render_frame(static, movers, i, T_w_c[i], K, rays_c, antialias)
         images[i] = np.clip(rgb * float(255.0 * gains[i]) + 0.5, 0, 255).astype(np.uint8)
     args = dict(num_moving=num_moving, static_spans=spans, brightness_change=float(brightness_change), speed=speed,
-                object_speed=float(object_speed), antialias=bool(antialias))
+                object_speed=float(object_speed), antialias=antialias)
     return Sequence(images, depths, T_w_c, K, masks, scene, int(seed), MAX_DEPTH[scene], gains, static_frames, args)
 
 
