@@ -108,25 +108,47 @@ LONG_FRAMES = 200  # the longer held-out videos: 120 m of driving, the oncoming 
 CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, val_frames=40, val_every=0)
 
 
-def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, pose_lr: "float | None",
-                 pose_cycle: float = 0.0, ema: float = 0.0, pyramid: bool = False,
-                 size: "tuple[int, int]" = (CORRIDOR["height"], CORRIDOR["width"]),
-                 init_depth: "float | None" = None, auto_mask: bool = False,
-                 batch_size: int = CORRIDOR["batch_size"], half_res_decoder: bool = False,
-                 antialias: bool = False) -> "tuple[dict, dict]":
-    """Train the recipe, score it; returns (figures, details): details hold where seed 1000's
-    AbsRel sits (``where_the_error_sits``). ``size``: (H, W) of training and of every held-out
-    video (the same field of view at any size, ``scenes.intrinsics``)."""
+# The benchmark's recipe: CORRIDOR plus the settings each documented above (main's defaults)
+RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, num_scales=3, pose_cycle=0.5,
+              ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
+              half_res_decoder=True, antialias=False)
+
+
+def recipe_config(**changes):
+    """The benchmark's TrainConfig: RECIPE with ``changes`` (RECIPE's keys, plus any TrainConfig
+    field such as ``seed`` or ``pose_source``); ``size`` is (H, W) of training and of every held-out
+    video (the same field of view at any size, ``scenes.intrinsics``); ``pose_lr`` None: ``lr``."""
     from dataclasses import replace
 
+    from scdepth_mini.train import TrainConfig
+    loss_keys = {"num_scales": "num_scales", "pose_cycle": "w_pose_cycle", "pyramid": "pyramid",
+                 "auto_mask": "use_auto_mask"}
+    r = {**RECIPE, **changes}
+    h, w = r.pop("size")
+    loss = {loss_keys[k]: r.pop(k) for k in loss_keys}
+    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "height": h, "width": w, **r})
+    return replace(cfg, loss=replace(cfg.loss, **loss))
+
+
+def setting(cfg) -> str:
+    """One line naming a recipe config's settings (printed with its figures)."""
+    loss = cfg.loss
+    return (f"{cfg.height}x{cfg.width}, {cfg.encoder}, {cfg.steps} steps, lr {cfg.lr}, "
+            f"PoseNet lr {cfg.pose_lr or cfg.lr}, {loss.num_scales} loss scale(s){' (pyramid)' if loss.pyramid else ''}, "
+            f"pose cycle {loss.w_pose_cycle}, weight average {cfg.ema or 'off'}, "
+            f"initial depth {'default' if cfg.init_depth is None else cfg.init_depth}, "
+            f"{'' if loss.use_auto_mask else 'no auto-mask, '}batch {cfg.batch_size}, "
+            f"{'half-size decoder, ' if cfg.half_res_decoder else ''}"
+            f"{'area-sampled pixels, ' if cfg.antialias else ''}"
+            f"{cfg.train_frames} frames from {cfg.train_sequences} layout(s)")
+
+
+def corridor_run(**options) -> "tuple[dict, dict]":
+    """Train the recipe (``recipe_config(**options)``), score it; returns (figures, details):
+    details hold where seed 1000's AbsRel sits (``where_the_error_sits``)."""
     from scdepth_mini.evaluate import evaluate_networks
-    from scdepth_mini.train import TrainConfig, train
-    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "height": size[0], "width": size[1], "steps": steps,
-                                             "train_sequences": train_sequences, "lr": lr, "pose_lr": pose_lr, "ema": ema,
-                                             "init_depth": init_depth, "batch_size": batch_size,
-                                             "half_res_decoder": half_res_decoder, "antialias": antialias})
-    cfg = replace(cfg, loss=replace(cfg.loss, num_scales=num_scales, w_pose_cycle=pose_cycle, pyramid=pyramid,
-                                          use_auto_mask=auto_mask))
+    from scdepth_mini.train import train
+    cfg = recipe_config(**options)
     t0 = time.perf_counter()
     res = train(cfg, progress=True)
     ev = evaluate_networks(res.depth_net, res.pose_net, cfg, frames=40, seed=1000)
@@ -134,21 +156,12 @@ def corridor_run(steps: int, train_sequences: int, lr: float, num_scales: int, p
     short, long = score(res.depth_net, cfg, 3), score(res.depth_net, cfg, 3, frames=LONG_FRAMES)
     return {"corridor_abs_rel": round(ev.errors["abs_rel"], 4), "corridor_a1": round(ev.errors["a1"], 4),
             "corridor_scale_std": round(ev.scale_std, 4), "corridor_fitness": round(ev.consistency["fitness"], 4),
-            "corridor_minutes": round(minutes, 2), "corridor_steps_per_s": round(steps / res.seconds, 3),
+            "corridor_minutes": round(minutes, 2), "corridor_steps_per_s": round(cfg.steps / res.seconds, 3),
             "corridor_abs_rel_3_videos": round(short["abs_rel"], 4), "corridor_a1_3_videos": round(short["a1"], 4),
             "corridor_mover_share_3_videos": round(short["mover_share"], 4),
             f"corridor_abs_rel_3_videos_{LONG_FRAMES}_frames": round(long["abs_rel"], 4),
             f"corridor_a1_3_videos_{LONG_FRAMES}_frames": round(long["a1"], 4),
-            "corridor_setting": f"{cfg.height}x{cfg.width}, tiny, {steps} steps, lr {cfg.lr}, "
-                                f"PoseNet lr {cfg.pose_lr or cfg.lr}, {num_scales} loss scale(s){' (pyramid)' if pyramid else ''}, "
-                                f"pose cycle {pose_cycle}, "
-                                f"weight average {ema or 'off'}, "
-                                f"initial depth {'default' if init_depth is None else init_depth}, "
-                                f"{'' if auto_mask else 'no auto-mask, '}"
-                                f"batch {cfg.batch_size}, "
-                                f"{'half-size decoder, ' if half_res_decoder else ''}"
-                                f"{'area-sampled pixels, ' if antialias else ''}"
-                                f"{cfg.train_frames} frames from {train_sequences} layout(s)"}, where_the_error_sits(res, cfg)
+            "corridor_setting": setting(cfg)}, where_the_error_sits(res, cfg)
 
 
 BASIN_FACTORS = (0.5, 0.7, 0.85, 1.0, 1.2, 1.5, 2.0, 2.5, 3.0)
@@ -180,35 +193,33 @@ def where_the_error_sits(res, cfg) -> dict:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=2000)
-    ap.add_argument("--train-sequences", type=int, default=20, help="training layouts (frames split over them)")
-    ap.add_argument("--lr", type=float, default=CORRIDOR["lr"], help="Adam learning rate")
-    ap.add_argument("--pose-lr", type=float, default=2e-3, help="PoseNet's learning rate (0: the same as --lr)")
-    ap.add_argument("--num-scales", type=int, default=3, help="loss scales (1: the release's single scale)")
-    ap.add_argument("--pose-cycle", type=float, default=0.5,
+    ap.add_argument("--steps", type=int, default=RECIPE["steps"])
+    ap.add_argument("--train-sequences", type=int, default=RECIPE["train_sequences"],
+                    help="training layouts (frames split over them)")
+    ap.add_argument("--lr", type=float, default=RECIPE["lr"], help="Adam learning rate")
+    ap.add_argument("--pose-lr", type=float, default=RECIPE["pose_lr"], help="PoseNet's learning rate (0: the same as --lr)")
+    ap.add_argument("--num-scales", type=int, default=RECIPE["num_scales"], help="loss scales (1: the release's single scale)")
+    ap.add_argument("--pose-cycle", type=float, default=RECIPE["pose_cycle"],
                     help="weight of the pose-cycle term (not in the paper; 0: off)")
-    ap.add_argument("--ema", type=float, default=0.99,
+    ap.add_argument("--ema", type=float, default=RECIPE["ema"],
                     help="decay of the moving average of the weights (not in the paper; 0: off)")
-    ap.add_argument("--pyramid", action=argparse.BooleanOptionalAction, default=True,
+    ap.add_argument("--pyramid", action=argparse.BooleanOptionalAction, default=RECIPE["pyramid"],
                     help="coarser loss scales at their own size, images downsampled (LossConfig.pyramid; not the "
                          "release, which upsamples them: --no-pyramid)")
-    ap.add_argument("--size", type=parse_size, metavar="HxW", default=(96, 320),
-                    help="HxW of training and evaluation, multiples of 32 (the ablation and bounds: 64x224)")
-    ap.add_argument("--init-depth", type=float, default=None,
+    ap.add_argument("--size", type=parse_size, metavar="HxW", default=RECIPE["size"],
+                    help="HxW of training and evaluation, multiples of 32 (the ablation: 64x224)")
+    ap.add_argument("--init-depth", type=float, default=RECIPE["init_depth"],
                     help="DepthNet's depth at initialisation (TrainConfig.init_depth; not the release; default: about 0.2)")
-    ap.add_argument("--auto-mask", action=argparse.BooleanOptionalAction, default=False,
+    ap.add_argument("--auto-mask", action=argparse.BooleanOptionalAction, default=RECIPE["auto_mask"],
                     help="the auto-mask M_a (Eq. 8; off by default, against the release: book chapter 9)")
-    ap.add_argument("--batch-size", type=int, default=2, help="snippets per step (the ablation and bounds: 4)")
-    ap.add_argument("--half-res-decoder", action=argparse.BooleanOptionalAction, default=True,
+    ap.add_argument("--batch-size", type=int, default=RECIPE["batch_size"], help="snippets per step (the ablation: 4)")
+    ap.add_argument("--half-res-decoder", action=argparse.BooleanOptionalAction, default=RECIPE["half_res_decoder"],
                     help="DepthNet's decoder stops at half size (TrainConfig.half_res_decoder; not the release)")
     ap.add_argument("--antialias", action="store_true",
                     help="area-sampled pixels in every render, training and held-out (TrainConfig.antialias)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
-    figures, details = corridor_run(args.steps, args.train_sequences, args.lr, args.num_scales,
-                                    args.pose_lr or None, args.pose_cycle, args.ema, args.pyramid, args.size,
-                                    args.init_depth, args.auto_mask, args.batch_size, args.half_res_decoder,
-                                    args.antialias)
+    figures, details = corridor_run(**{**{k: getattr(args, k) for k in RECIPE}, "pose_lr": args.pose_lr or None})
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

@@ -1,10 +1,11 @@
-"""What the corridor recipe's DepthNet reaches when it is *given* the true depth or poses (bounds).
+"""What the corridor benchmark's DepthNet reaches when it is *given* the true depth or poses (bounds).
 
 Self-supervised training can only approach what the same network, size, data and step budget
 learn from ground-truth depth. This trains DepthNet alone with the scale-invariant log loss of
 Eigen et al. (2014), d = log D̂ − log D over valid pixels, loss = mean(d²) − λ·mean(d)²
-(λ = 0.85; the log-scale of D̂ stays free, as in median-scaled evaluation), on the corridor
-recipe's snippets (their augmented target frames and depths), then scores it exactly as
+(λ = 0.85; the log-scale of D̂ stays free, as in median-scaled evaluation), on the benchmark
+recipe's snippets (``long_corridor.recipe_config``: its size, network, batch, layouts, steps and
+weight average; their augmented target frames and depths), then scores it exactly as
 `long_corridor.py` does: paper protocol, median scaling, on held-out videos seeds 1000, 1001, …
 Besides the mean it splits each video's AbsRel into the share from pixels on the moving
 object and the rest (the mover is what self-supervision gets wrong; supervision does not).
@@ -13,17 +14,18 @@ Second bound: the full self-supervised objective with the *true* ego-motion
 (``TrainConfig.pose_source="gt"``; PoseNet is not used), i.e. what the photometric signal
 gives DepthNet when the pose is perfect. The gap between it and the PoseNet run is what pose
 errors cost; the gap between it and the supervised row is what the photometric loss cost.
-The third kind (``posenet``) is that PoseNet run itself, the same recipe and budget, so the
-three rows form a like-for-like ladder (long_corridor.py's run may use its own extra settings).
+The third kind (``posenet``) is that PoseNet run itself, the benchmark's own recipe and budget,
+so the three rows form a like-for-like ladder.
 
-The supervised row trains at the recipe's learning rate (5e-4), which is not the best one for
-supervised training: in probes (2026-12-17; 20 layouts, weight average 0.99, one thread) 1e-3
-gave seed 1000 an AbsRel of 0.071 at 1200 steps against 0.091 at 5e-4, so this bound is loose.
+The supervised row trains DepthNet at Adam 1e-3 (SUPERVISED_LR), not the recipe's 5e-4: in
+probes (2026-12-17; 64x224, 20 layouts, weight average 0.99, one thread) 1e-3 gave seed 1000 an
+AbsRel of 0.071 at 1200 steps against 0.091 at 5e-4. Until 2026-12-20 the bounds used the
+64x224 recipe of the ablation (1500 steps; its last record is the 2026-12-14 one).
 
-Usage: python benchmarks/long_supervised_bound.py [--steps 1500] [--train-sequences 1 10] [--eval-videos 3]
+Usage: python benchmarks/long_supervised_bound.py [--steps 2000] [--train-sequences 20] [--eval-videos 3]
            [--kinds supervised "gt poses" posenet]
 A run of some kinds keeps the last record's rows of the other kinds when its title (steps,
-videos) is the same.
+size, videos) is the same.
 Writes outputs/bench/supervised_bound.json. A diagnostic, not a method of the paper.
 """
 from __future__ import annotations
@@ -35,9 +37,10 @@ import time
 import torch
 from figures import previous_figures, previous_meta, write_figures  # benchmarks/figures.py (the script's own folder)
 from heldout import score  # benchmarks/heldout.py: the held-out videos, scored as long_corridor.py scores them
-from long_corridor import CORRIDOR  # the corridor recipe (size, lr, batch, frames), one version
+from long_corridor import RECIPE, recipe_config  # the benchmark's recipe, one version
 
 LAMBDA = 0.85  # Eigen et al.'s scale-invariant weight
+SUPERVISED_LR = 1e-3  # DepthNet's Adam rate for the supervised row (module docstring)
 
 
 def scale_invariant_loss(pred: torch.Tensor, gt: torch.Tensor) -> torch.Tensor:
@@ -47,34 +50,41 @@ def scale_invariant_loss(pred: torch.Tensor, gt: torch.Tensor) -> torch.Tensor:
     return (d ** 2).mean() - LAMBDA * d.mean() ** 2
 
 
-def train_supervised(steps: int, train_sequences: int, seed: int = 0):
-    """DepthNet trained on GT depth with the corridor recipe; returns (net in eval mode, cfg, minutes)."""
+def train_supervised(steps: int, train_sequences: int, seed: int = 0, **changes):
+    """DepthNet of ``recipe_config(steps, train_sequences, seed, **changes)`` trained on GT depth
+    (its full-size output; the weight average when the recipe keeps one); returns (net in eval
+    mode, cfg, minutes)."""
+    from scdepth_mini.averaging import WeightAverage
     from scdepth_mini.data import normalize
     from scdepth_mini.data.snippets import collate
-    from scdepth_mini.train import TrainConfig, batch_indices, build_networks, datasets
-    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "seed": seed,
-                                             "train_sequences": train_sequences})
+    from scdepth_mini.data.sources import training_datasets
+    from scdepth_mini.train import batch_indices, build_networks
+    cfg = recipe_config(steps=steps, train_sequences=train_sequences, seed=seed, **changes)
     depth_net, _ = build_networks(cfg, torch.device("cpu"))
-    optimizer = torch.optim.Adam(depth_net.parameters(), lr=cfg.lr, betas=(0.9, 0.999))
-    data, _ = datasets(cfg)
+    optimizer = torch.optim.Adam(depth_net.parameters(), lr=SUPERVISED_LR, betas=(0.9, 0.999))
+    average = WeightAverage({"depth_net": depth_net}, cfg.ema) if cfg.ema else None
+    data, _ = training_datasets(cfg)
     t0 = time.perf_counter()
     depth_net.train()
     for step in range(steps):
         data.epoch = step // max(len(data) // cfg.batch_size, 1)
         batch = collate([data[i] for i in batch_indices(len(data), cfg.batch_size, cfg.seed, step)])
-        loss = scale_invariant_loss(depth_net(normalize(batch.img_tgt)), batch.depth_tgt)
+        depth = depth_net(normalize(batch.img_tgt))
+        loss = scale_invariant_loss(depth if isinstance(depth, torch.Tensor) else depth[0], batch.depth_tgt)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
-    return depth_net.eval(), cfg, (time.perf_counter() - t0) / 60
+        if average is not None:
+            average.update({"depth_net": depth_net})
+    net = average.nets["depth_net"] if average is not None else depth_net.eval()
+    return net, cfg, (time.perf_counter() - t0) / 60
 
 
-def train_self_supervised(steps: int, train_sequences: int, seed: int = 0, pose_source: str = "gt"):
-    """The full objective (corridor recipe) with the snippets' true poses ("gt") or PoseNet's
-    ("net"); (net, cfg, minutes)."""
-    from scdepth_mini.train import TrainConfig, train
-    cfg = TrainConfig.preset("cpu-small", **{**CORRIDOR, "steps": steps, "seed": seed,
-                                             "train_sequences": train_sequences, "pose_source": pose_source})
+def train_self_supervised(steps: int, train_sequences: int, seed: int = 0, pose_source: str = "gt", **changes):
+    """The benchmark's recipe with the snippets' true poses ("gt") or PoseNet's ("net");
+    (net, cfg, minutes)."""
+    from scdepth_mini.train import train
+    cfg = recipe_config(steps=steps, train_sequences=train_sequences, seed=seed, pose_source=pose_source, **changes)
     res = train(cfg, progress=False)
     return res.depth_net, cfg, res.seconds / 60
 
@@ -86,13 +96,14 @@ KINDS = {"supervised": train_supervised,
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=1500)
-    ap.add_argument("--train-sequences", type=int, nargs="+", default=[1, 10])
+    ap.add_argument("--steps", type=int, default=RECIPE["steps"])
+    ap.add_argument("--train-sequences", type=int, nargs="+", default=[RECIPE["train_sequences"]])
     ap.add_argument("--eval-videos", type=int, default=3)
     ap.add_argument("--kinds", nargs="+", choices=list(KINDS), default=list(KINDS), help="which runs to make")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
-    budget = f"{args.steps} steps, means over {args.eval_videos} held-out videos"
+    h, w = RECIPE["size"]
+    budget = f"{args.steps} steps at {h}x{w}, means over {args.eval_videos} held-out videos"
     same_budget = previous_meta("supervised_bound").get("title", "").endswith(budget)
     runs = [(kind, n) for kind in args.kinds for n in args.train_sequences]
     figures = {k: v for k, v in previous_figures("supervised_bound").items()
@@ -102,7 +113,7 @@ def main(argv=None) -> None:
         row = {**score(net, cfg, args.eval_videos), "minutes": minutes}
         print(f"{kind}, {n} training layout(s): " + "  ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
         figures.update({f"{kind} {n} layouts {k}": round(v, 4) for k, v in row.items()})
-    figures["_meta"] = {"title": "Bounds: corridor recipe's DepthNet on GT depth (supervised), with GT poses or "
+    figures["_meta"] = {"title": "Bounds: corridor benchmark recipe's DepthNet on GT depth (supervised), with GT poses or "
                                  f"with PoseNet (self-supervised), {budget}"}
     write_figures("supervised_bound", figures)
 

@@ -71,7 +71,44 @@ def test_bound_partial_rerun_keeps_other_rows_of_the_same_budget(tmp_path, monke
     assert rows == {"supervised 1 layouts abs_rel": 0.1, "posenet 1 layouts abs_rel": 0.4, "posenet 10 layouts abs_rel": 4.0}
     bound.main(["--steps", "10", "--kinds", "gt poses", "--train-sequences", "1"])
     assert {k for k in read() if k.endswith("abs_rel")} == {"gt poses 1 layouts abs_rel"}
-    assert read()["_meta"]["title"].endswith("10 steps, means over 3 held-out videos")
+    assert read()["_meta"]["title"].endswith("10 steps at 96x320, means over 3 held-out videos")
+
+
+def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_the_recipe(monkeypatch):
+    import long_corridor
+    cfg = long_corridor.recipe_config(size=(64, 224), pose_cycle=0.0, auto_mask=True, pyramid=False, num_scales=2,
+                                      seed=3, pose_source="gt")
+    assert (cfg.height, cfg.width, cfg.seed, cfg.pose_source) == (64, 224, 3, "gt")
+    assert (cfg.loss.w_pose_cycle, cfg.loss.use_auto_mask, cfg.loss.pyramid, cfg.loss.num_scales) == (0.0, True, False, 2)
+    assert long_corridor.recipe_config() == long_corridor.recipe_config(**long_corridor.RECIPE)
+    seen = {}
+    monkeypatch.setattr(long_corridor, "corridor_run", lambda **o: seen.update(o) or ({}, {}))
+    monkeypatch.setattr(long_corridor, "write_figures", lambda *a: None)
+    long_corridor.main([])
+    assert long_corridor.recipe_config(**seen) == long_corridor.recipe_config()
+    long_corridor.main(["--pose-lr", "0", "--no-pyramid", "--size", "64x224"])
+    assert seen["pose_lr"] is None and seen["pyramid"] is False and seen["size"] == (64, 224)
+    assert "64x224" in long_corridor.setting(long_corridor.recipe_config(**seen))
+
+
+def test_bound_runs_train_the_benchmark_recipe_and_return_its_averaged_networks():
+    """Both training kinds of the bounds run on the benchmark's recipe (recipe_config) with the
+    changes given, and deliver the weight average in eval mode."""
+    import long_corridor
+    small = dict(size=(64, 96), train_frames=6, val_frames=3)
+    net, cfg, minutes = bound.train_supervised(3, 1, **small)
+    assert (cfg.height, cfg.width, cfg.steps, cfg.ema) == (64, 96, 3, long_corridor.RECIPE["ema"])
+    assert cfg.half_res_decoder and cfg.loss.pyramid and not cfg.loss.use_auto_mask  # the recipe's settings
+    assert not net.training and not any(p.requires_grad for p in net.parameters())  # the average's copy
+    from scdepth_mini.train import build_networks
+    fresh, _ = build_networks(cfg, torch.device("cpu"))
+    assert any(not torch.equal(a, b) for a, b in zip(net.state_dict().values(), fresh.state_dict().values()))
+    with torch.no_grad():
+        depth = net(torch.zeros(1, 3, 64, 96))
+    depth = depth if isinstance(depth, torch.Tensor) else depth[0]
+    assert depth.shape == (1, 1, 64, 96) and bool((depth > 0).all()) and minutes > 0
+    net, cfg, _ = bound.train_self_supervised(2, 1, pose_source="gt", **small)
+    assert cfg.pose_source == "gt" and not net.training
 
 
 def test_error_split_parts_add_up_to_depth_errors_abs_rel_and_sit_where_the_error_is():
