@@ -77,6 +77,10 @@ box against the renderer's aliasing of far textures (book chapter 9) 0.093, 0.90
 the crop 0.111, 0.877, 0.099; SSIM weight 0.7 (not 0.85) 0.091, 0.909, 0.087; area-sampled
 renders everywhere (``--antialias``, TrainConfig.antialias) 0.090, 0.901, 0.084 (seed 1: 0.108,
 0.880, 0.102), four point samples averaged per pixel 0.086, 0.907, 0.079.
+Nor more steps: the same run evaluated every 500 steps (one thread, 2026-12-20, training seed 0)
+gave seed 1000 0.090, 0.092, 0.091, 0.090 and three-video means 0.084, 0.085, 0.082, 0.081 at
+1500, 2000, 2500 and 3000 steps: the recipe has reached its plateau by 2000, so a faster step
+would not buy accuracy.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;

@@ -394,9 +394,10 @@ md("""
 
 A from-scratch tiny network stays well above the paper's AbsRel. To separate what
 self-supervision costs from what the network, the data and the budget allow, the benchmark
-`benchmarks/long_supervised_bound.py` trains the *same* DepthNet with the same data and steps
-on the **true** depth (Eigen's scale-invariant log loss), once on one training layout and once
-on ten, and scores it the same way. It also measures how much of the AbsRel sits on the
+`benchmarks/long_supervised_bound.py` trains the *same* DepthNet with the benchmark's own recipe
+(`long_corridor.recipe_config`: 96×320, the same twenty training layouts, batch, steps and weight
+average) on the **true** depth (Eigen's scale-invariant log loss, at Adam 1e-3), and scores it
+the same way. It also measures how much of the AbsRel sits on the
 moving object: an oncoming mover that passes close to the camera is what self-supervision
 gets most wrong, so a few per cent of the pixels can carry a large share of the error (the
 `mover_share` figures).
@@ -405,15 +406,18 @@ A second pair of rows (`gt poses …`) keeps the whole self-supervised objective
 warps the **true** camera motion (`TrainConfig(pose_source="gt")`; PoseNet is not used).
 The translations are given in units of 40 m, not metres: in metres the first warps would show
 the untrained network (whose depths start near 0.2) fifty times too much parallax, and it runs
-to its depth cap of 100 and stays there. A third pair (`posenet …`) is the ordinary
-self-supervised run with the same recipe and budget. Read the three as a ladder:
+to its depth cap of 100 and stays there. A third row (`posenet …`, when it has been run) is
+the ordinary self-supervised run with the same recipe and budget, which is also what the
+benchmark's own run (the last line below) trains. Read the three as a ladder:
 PoseNet → true poses is what PoseNet's errors cost; true poses → supervised is what
 learning from photometric error costs (far surfaces with almost no parallax, the mover,
-textureless patches); supervised → 0 is what the tiny network, 64×224 pixels and the step
-budget cost.
+textureless patches); supervised → 0 is what the tiny network, 96×320 pixels and the step
+budget cost. (Until 2026-12-20 the ladder trained the ablation's 64×224 recipe for 1500 steps, on
+one layout and on ten; on ten its three-video means read PoseNet 0.116 → true poses 0.102 →
+supervised 0.088.)
 
 Up to 2026-12-18 the corridor benchmark (`benchmarks/long_corridor.py`, last line below) trained
-at 64×224, the ladder's size, and added three settings that are not the authors' and that
+at 64×224, the old ladder's size, and added three settings that are not the authors' and that
 each lowered the held-out error in short probes: **two loss scales** instead of one (the
 half-size depth map's error, upsampled,
 moves whole 2×2 blocks at once: smoother gradients on low-texture walls, we suppose), and
@@ -448,8 +452,7 @@ the error 14 % instead of 18 %), 30 of 10 frames 0.1320, 0.1190, 60 of 5 frames 
 0.1360. We have not separated why 20 is better than both 10 and 30; more passes of the car
 in the training set is one part (its share falls from 10 to 20 layouts, then stays near
 14 %), fewer frames of each road is the other side of the same trade. The benchmark trains
-on 20 layouts since then, so
-its line below is not like for like with the ladder's rows (10 layouts, 1500 steps).
+on 20 layouts since then (and since 2026-12-20 so does the ladder).
 
 The raw network's error also swings *within* one run. Evaluated every 200 steps (probes,
 2026-12-17, one thread each, training seeds 0 and 1), seed 1000's AbsRel went 0.165, 0.150,
@@ -504,11 +507,13 @@ corridor_now = results.get("corridor", {}).get("figures", {})
 if bound:
     for key, value in bound.items():
         print(f"{key:<45} {value}")
-    ladder = [("PoseNet", bound.get("posenet 10 layouts abs_rel")),
-              ("true poses", bound.get("gt poses 10 layouts abs_rel")),
-              ("true depth (supervised)", bound.get("supervised 10 layouts abs_rel"))]
-    if all(v is not None for _, v in ladder):  # one recipe and budget, 10 training layouts, 3 held-out videos
-        print("ladder, mean AbsRel of 3 held-out videos: " + "  →  ".join(f"{k} {v:.4f}" for k, v in ladder))
+    kinds = (("PoseNet", "posenet"), ("true poses", "gt poses"), ("true depth (supervised)", "supervised"))
+    layouts = sorted({int(k.split()[-3]) for k in bound if k.endswith(" layouts abs_rel")})
+    for n in layouts:  # one recipe and budget per record, 3 held-out videos; rungs not run are left out
+        ladder = [(name, bound[f"{kind} {n} layouts abs_rel"]) for name, kind in kinds
+                  if f"{kind} {n} layouts abs_rel" in bound]
+        print(f"ladder, {n} training layout(s), mean AbsRel of 3 held-out videos: "
+              + "  →  ".join(f"{k} {v:.4f}" for k, v in ladder))
     if corridor_now:
         print(f"the benchmark run (long_corridor.py: {corridor_now.get('corridor_setting')}): mean AbsRel "
               f"{corridor_now.get('corridor_abs_rel_3_videos')}, on seed 1000 {corridor_now.get('corridor_abs_rel')}")
