@@ -653,6 +653,28 @@ seed 1000's AbsRel 0.071, of which the car 0.015, static 5 to 10 m 0.024, 10 to 
 20 to 40 m 0.007 and beyond 40 m 0.005. Set against the table above, self-supervision loses
 almost nothing on the near static surfaces, about 0.02 on those beyond 10 m, and about 0.03
 on the car: the two obstacles between this recipe and the issue's 0.08.
+The ladder above, at the benchmark's own recipe (2026-12-20), puts the network trained on the
+true depth at 0.066 on seed 1000 (δ1 0.970) and 0.060 over the three videos: this network, at
+this size and budget, *can* reach the issue's target; what stands between is what learning from
+photometric error costs. Nor is the budget the limit: the benchmark's recipe evaluated every 500
+steps (one thread, training seed 0) gave seed 1000 0.090, 0.092, 0.091 and 0.090 at 1500, 2000,
+2500 and 3000 steps.
+
+**PoseNet's direction.** A map of seed 1000's static error for that run (its networks at 2000
+steps) is not noise: walls on the left come out too far and walls on the right too near in
+most frames, and the road around the vanishing point is the worst part of the image. That is
+the signature of a misplaced focus of expansion (FOE). For a camera moving forward, a static
+pixel's flow grows with its distance from the FOE and shrinks with its depth, so with the FOE
+placed a pixel too far right the pixels left of it look further away, those right of it nearer,
+and most of all those close to it. PoseNet's translation direction between consecutive held-out
+frames is off by a median of 0.83°, and not at random: on average it points 0.38° right of and
+0.30° below the true direction (about 1.2 and 1 pixels at 96×320). It is PoseNet's error, not
+the loss's preference: with the trained DepthNet's depth, the true motion (rescaled to PoseNet's
+translation length) gives a lower photometric error on the static pixels than PoseNet's own
+motion in 19 of 19 held-out pairs (0.077 against 0.092) and in 12 of 14 pairs of two training
+layouts (about 4 % lower). A PoseNet that also sees each pixel's image coordinates (two extra
+input channels, "CoordConv"; a probe, training seed 0) did not do better: 0.093, δ1 0.907, the
+three-video mean 0.086.
 
 **Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
 than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one
