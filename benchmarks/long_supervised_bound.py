@@ -56,9 +56,9 @@ def train_supervised(steps: int, train_sequences: int, seed: int = 0, **changes)
     mode, cfg, minutes)."""
     from scdepth_mini.averaging import WeightAverage
     from scdepth_mini.data import normalize
-    from scdepth_mini.data.snippets import collate
+    from scdepth_mini.data.snippets import step_batches
     from scdepth_mini.data.sources import training_datasets
-    from scdepth_mini.train import batch_indices, build_networks
+    from scdepth_mini.train import build_networks
     cfg = recipe_config(steps=steps, train_sequences=train_sequences, seed=seed, **changes)
     depth_net, _ = build_networks(cfg, torch.device("cpu"))
     optimizer = torch.optim.Adam(depth_net.parameters(), lr=SUPERVISED_LR, betas=(0.9, 0.999))
@@ -66,9 +66,7 @@ def train_supervised(steps: int, train_sequences: int, seed: int = 0, **changes)
     data, _ = training_datasets(cfg)
     t0 = time.perf_counter()
     depth_net.train()
-    for step in range(steps):
-        data.epoch = step // max(len(data) // cfg.batch_size, 1)
-        batch = collate([data[i] for i in batch_indices(len(data), cfg.batch_size, cfg.seed, step)])
+    for batch in step_batches(data, cfg.batch_size, cfg.seed, range(steps)):  # the training loop's batches
         depth = depth_net(normalize(batch.img_tgt))
         loss = scale_invariant_loss(depth if isinstance(depth, torch.Tensor) else depth[0], batch.depth_tgt)
         optimizer.zero_grad(set_to_none=True)
