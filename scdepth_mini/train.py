@@ -30,6 +30,7 @@ from scdepth_mini.data.sources import check_data_options, training_datasets
 from scdepth_mini.geometry import inverse_pose
 from scdepth_mini.inference import predict_depths
 from scdepth_mini.objective import LossConfig, snippet_loss
+from scdepth_mini.pose_refine import refine_snippet_poses
 from scdepth_mini.metrics import depth_errors
 from scdepth_mini.models import DepthNet, PoseNet, depth_to_logit
 
@@ -73,6 +74,8 @@ class TrainConfig:
     ema: float = 0.0                 # decay of a moving average of the weights (0: off, as the authors)
     init_depth: "float | None" = None  # NOT the release: DepthNet's depth at initialisation (None: ≈ 0.2)
     half_res_decoder: bool = False   # NOT the release: DepthNet's decoder stops at H/2, upsampled ×2
+    pose_refine: int = 0             # NOT the release: Gauss-Newton steps on each PoseNet pose before the loss (0: off)
+    pose_refine_start: int = 300     # the first step that refines (DepthNet's depth roughly right by then)
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
     workers: int = 0                 # processes reading and augmenting snippets ahead (0: this one; same results)
@@ -90,6 +93,10 @@ class TrainConfig:
         for name in ("train_frames", "train_sequences", "val_frames", "batch_size", "steps", "offset"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise ValueError(f"TrainConfig.{name}: expected an int ≥ 1, got {getattr(self, name)!r}")
+        for name in ("pose_refine", "pose_refine_start"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"TrainConfig.{name}: expected an int ≥ 0, got {value!r}")
         for name in ("lr",) + (("pose_lr",) if self.pose_lr is not None else ()):
             value = getattr(self, name)
             if not (isinstance(value, float) and math.isfinite(value) and value > 0):
@@ -202,10 +209,12 @@ def build_optimizer(cfg: TrainConfig, depth_net: DepthNet, pose_net: PoseNet) ->
                             lr=cfg.lr, betas=(0.9, 0.999))
 
 
-def snippet_terms(model, batch, cfg: TrainConfig, device):
+def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False):
     """Eq. 1's terms (:class:`~scdepth_mini.objective.LossTerms`) of a collated batch: images
     normalised, ``model`` (a SnippetModel) run on target and sources, the poses PoseNet's or,
-    with ``pose_source="gt"``, the snippets' true T_src_tgt (B,S,4,4), scaled, and its inverse."""
+    with ``pose_source="gt"``, the snippets' true T_src_tgt (B,S,4,4), scaled, and its inverse.
+    ``refine``: PoseNet's poses refined first (``cfg.pose_refine`` Gauss-Newton steps each,
+    :func:`~scdepth_mini.pose_refine.refine_snippet_poses`)."""
     img_tgt = normalize(batch.img_tgt.to(device))
     srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
     depth_tgt, depths_src, poses, poses_inv = model(img_tgt, srcs)
@@ -214,14 +223,18 @@ def snippet_terms(model, batch, cfg: TrainConfig, device):
         T[..., :3, 3] /= gt_pose_unit(cfg.scene)
         poses = [T[:, s].to(device) for s in range(len(srcs))]
         poses_inv = [inverse_pose(P) for P in poses]
+    elif refine and cfg.pose_refine:
+        poses, poses_inv = refine_snippet_poses(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv,
+                                                batch.K.to(device), cfg.pose_refine, cfg.loss.profile)
     content = None if batch.content_src is None else [batch.content_src[:, s].to(device) for s in range(len(srcs))]
     return snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), cfg.loss,
                         content)
 
 
-def train_step(model, batch, cfg: TrainConfig, optimizer, device) -> dict:
-    """One Adam step on a collated batch; returns the loss terms as floats."""
-    terms = snippet_terms(model, batch, cfg, device)
+def train_step(model, batch, cfg: TrainConfig, optimizer, device, refine: bool = False) -> dict:
+    """One Adam step on a collated batch (PoseNet's poses refined first with ``refine``, see
+    :func:`snippet_terms`); returns the loss terms as floats."""
+    terms = snippet_terms(model, batch, cfg, device, refine)
     optimizer.zero_grad(set_to_none=True)
     terms.total.backward()
     optimizer.step()
@@ -291,7 +304,7 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
     batches = step_batches(data, cfg.batch_size, cfg.seed, range(start, cfg.steps),
                            lambda items: distributed.shard(items, world), cfg.workers)
     for step, batch in zip(bar, batches):
-        terms = train_step(model, batch, cfg, optimizer, device)
+        terms = train_step(model, batch, cfg, optimizer, device, refine=step >= cfg.pose_refine_start)
         if average is not None:
             average.update(nets)
         history.append(distributed.mean_over_ranks(terms, world, device))

@@ -30,6 +30,7 @@ LAYERS = {
     "objective": 2,  # the snippet objective (Eq. 1) built from losses, masks and warp
     "models": 2,
     "inference": 2,  # depth maps and a video's poses from trained networks (no training code)
+    "pose_refine": 2,  # Gauss-Newton refinement of a pair's pose on the photometric residual
     "metrics": 2,
     "viz": 2,
     "slam.matching": 2,
@@ -67,6 +68,7 @@ ALLOWED: dict[str, set[str] | None] = {
     "losses": {"geometry", "warp", "masks"},
     "objective": {"geometry", "warp", "masks", "losses"},
     "data": {"geometry"},
+    "pose_refine": {"geometry", "warp"},
     "models": set(),  # torch only
     # inference runs the networks on images: models plus layers 0-1 (data's normalisation, derotation)
     "inference": {u for u, layer in LAYERS.items() if layer <= 1} | {"models"},

@@ -89,6 +89,10 @@ def _add_train(sub) -> None:
                    help="DepthNet's decoder stops at half size, its disparity upsampled (not the release; faster)")
     p.add_argument("--antialias", action="store_true", default=None,
                    help="render the scene's videos with area-sampled pixels, as a camera's (default: one ray per pixel)")
+    p.add_argument("--pose-refine", type=int, metavar="N",
+                   help="Gauss-Newton steps on each PoseNet pose before the loss (not the release; default 0 = off)")
+    p.add_argument("--pose-refine-start", type=int, metavar="STEP",
+                   help="the first training step that refines the poses (default 300)")
     p.add_argument("--pose-source", choices=("net", "gt"),
                    help="poses of the warps: PoseNet (default) or the true ones (diagnostic: perfect ego-motion)")
     p.set_defaults(func=_train)
@@ -187,7 +191,8 @@ def _train_config(args: argparse.Namespace):
                                   rectify=args.rectify, train_sequences=args.train_sequences,
                                   offset=args.offset, pose_source=args.pose_source, ema=args.ema,
                                   init_depth=args.init_depth, half_res_decoder=args.half_res_decoder,
-                                  antialias=args.antialias,
+                                  antialias=args.antialias, pose_refine=args.pose_refine,
+                                  pose_refine_start=args.pose_refine_start,
                                   data=args.data, data_step=args.data_step, data_fov=args.fov,
                                   workers=args.workers).items()
             if v is not None}
