@@ -46,12 +46,13 @@ def pose_jacobian(pts_src: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
 
 
 def residual_system(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Tensor,
-                    T_src_tgt: torch.Tensor, K: torch.Tensor, profile: str = "clean", jacobian: bool = True
-                    ) -> tuple[torch.Tensor, "torch.Tensor | None"]:
+                    T_src_tgt: torch.Tensor, K: torch.Tensor, profile: str = "clean", jacobian: bool = True,
+                    stride: int = 1) -> tuple[torch.Tensor, "torch.Tensor | None"]:
     """The residual r (B,C·N) of reconstructing ``img_tgt`` from ``img_src`` at ``T_src_tgt``
     (B,4,4), and its Jacobian J (B,C·N,6) with respect to δ (None with ``jacobian=False``);
     pixels that project outside the source have r = 0 and J = 0. Images (B,C,H,W), depth
-    (B,1,H,W), K (B,3,3).
+    (B,1,H,W), K (B,3,3). ``stride``: only every stride-th target pixel along each axis
+    (N = ⌈H/s⌉·⌈W/s⌉), each still sampled at its exact position in the full-size source.
 
     Column k of J is a secant: the source sampled at ``uv + ε_k ∂uv/∂δ_k`` minus at ``uv``,
     over ε_k (:data:`SECANT_STEPS`, a tenth of a pixel or less). The bilinear sample's exact
@@ -59,16 +60,19 @@ def residual_system(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: tor
     translation direction came out worse than PoseNet's (median 1.28° against 1.07°, central
     differences of the image 0.87°, these secants 0.60°; 19 held-out pairs, trained depth).
     """
-    b, c, h, w = img_tgt.shape
+    b, c, full_h, full_w = img_tgt.shape
     uv, _ = geometry.reproject(depth_tgt, K, T_src_tgt, profile)
+    uv, img_tgt, depth_tgt = (x[..., ::stride, ::stride] for x in (uv, img_tgt, depth_tgt))
+    h, w = uv.shape[-2:]
     steps = torch.tensor((0.0,) + (SECANT_STEPS if jacobian else ()), dtype=uv.dtype, device=uv.device)
     n = len(steps)
     uv_all = uv.reshape(b, 2, 1, h * w)
     if jacobian:
-        pts = geometry.transform(T_src_tgt, geometry.unproject(depth_tgt, K)).reshape(b, 3, h * w)
+        pts = geometry.transform(T_src_tgt, _strided_points(depth_tgt, K, stride)).reshape(b, 3, h * w)
         d_uv = torch.cat([torch.zeros_like(pts[:, :2, None]), pose_jacobian(pts, K)], 2)  # (B,2,7,N)
         uv_all = uv_all + steps.view(1, 1, n, 1) * d_uv  # the base and the six moves
-    grid, align = warp.uv_to_grid(uv_all.transpose(1, 2).reshape(b * n, 2, h, w), profile, "zeros")
+    grid, align = warp.uv_to_grid(uv_all.transpose(1, 2).reshape(b * n, 2, h, w), profile, "zeros",
+                                  (full_h, full_w))
     grid = grid.reshape(b, n * h, w, 2)  # the sample sets stacked along the rows
     sampled = warp.sample(img_src, grid, align, "zeros").reshape(b, c, n, h * w)
     keep = (grid.abs().amax(-1) <= 1).reshape(b, 1, n, h * w).all(2).to(img_tgt.dtype)  # (B,1,N)
@@ -78,6 +82,13 @@ def residual_system(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: tor
         return r, None
     J = (sampled[:, :, 1:] - base[:, :, None]) / steps[1:].view(1, 1, 6, 1) * keep[:, :, None]
     return r, J.permute(0, 1, 3, 2).reshape(b, c * h * w, 6)
+
+
+def _strided_points(depth: torch.Tensor, K: torch.Tensor, stride: int) -> torch.Tensor:
+    """3-D points (B,3,h,w) of the target pixels (s·i, s·j) whose depths ``depth`` (B,1,h,w) holds."""
+    K = geometry.intrinsics(K, depth.shape[0]).clone()
+    K[:, :2] = K[:, :2] / stride  # pixel (s·i, s·j) of K is pixel (i, j) of K / s (centres at integers)
+    return geometry.unproject(depth, K)
 
 
 def robust_cost(r: torch.Tensor, robust_scale: float) -> torch.Tensor:
@@ -99,14 +110,15 @@ def gauss_newton_step(r: torch.Tensor, J: torch.Tensor, robust_scale: float) -> 
 @torch.no_grad()
 def refine_pose(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Tensor,
                 T_src_tgt: torch.Tensor, K: torch.Tensor, iters: int = 2, robust_scale: float = 0.1,
-                profile: str = "clean") -> torch.Tensor:
+                profile: str = "clean", stride: int = 1) -> torch.Tensor:
     """The correction D (B,4,4) that up to ``iters`` Gauss-Newton steps find: ``D @ T_src_tgt``
     fits the images at least as well as ``T_src_tgt``. Nothing here is differentiated (D is a
     constant for the caller).
 
     img_tgt, img_src: (B,C,H,W) (normalised, as the loss sees them); depth_tgt: (B,1,H,W) > 0;
     T_src_tgt: (B,6)/(B,3,4)/(B,4,4) target → source; K: (B,3,3) or (3,3). robust_scale: c of
-    the Cauchy weights, in the images' units. A step that does not lower the pair's robust cost
+    the Cauchy weights, in the images' units. stride: fit every stride-th pixel along each
+    axis (:func:`residual_system`; about stride² times cheaper). A step that does not lower the pair's robust cost
     (:func:`robust_cost`; a textureless pair, an overshoot) is undone and ends that pair's
     refinement, so D is the identity where nothing fits better.
     """
@@ -117,13 +129,15 @@ def refine_pose(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.T
         raise ValueError(f"iters: expected an int ≥ 0, got {iters!r}")
     if not (isinstance(robust_scale, (int, float)) and robust_scale > 0):
         raise ValueError(f"robust_scale: expected a positive number, got {robust_scale!r}")
+    if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
+        raise ValueError(f"stride: expected an int ≥ 1, got {stride!r}")
     T, depth_tgt = geometry.as_matrix(T_src_tgt, "T_src_tgt").detach(), depth_tgt.detach()
     K = geometry.intrinsics(K, sizes["B"])
     D = torch.eye(4, dtype=T.dtype, device=T.device).repeat(T.shape[0], 1, 1)
     active = torch.ones(T.shape[0], dtype=torch.bool, device=T.device)
     best = None
     for it in range(iters + 1):
-        r, J = residual_system(img_tgt, img_src, depth_tgt, D @ T, K, profile, jacobian=it < iters)
+        r, J = residual_system(img_tgt, img_src, depth_tgt, D @ T, K, profile, it < iters, stride)
         cost = robust_cost(r, robust_scale)
         if best is not None:
             better = active & (cost < best[1])

@@ -43,13 +43,14 @@ class WarpResult:
     uv_src: torch.Tensor
 
 
-def uv_to_grid(uv: torch.Tensor, profile: str = "clean",
-               padding_mode: str = "zeros") -> tuple[torch.Tensor, bool]:
+def uv_to_grid(uv: torch.Tensor, profile: str = "clean", padding_mode: str = "zeros",
+               size: "tuple[int, int] | None" = None) -> tuple[torch.Tensor, bool]:
     """Normalise pixel coordinates for ``grid_sample``.
 
     Args:
         uv: (B,2,H,W) pixel coordinates (u = column) into an image of the same size H×W
-            as the grid itself (source and target views share one camera).
+            as the grid itself (source and target views share one camera), or of ``size``
+            (H, W) when given (a grid of some of the image's pixels, pose_refine's).
         profile: "clean" or "official" (see the module docstring).
         padding_mode: "zeros" moves every coordinate with |x_n| > 1 to 2, as the release
             does, so out-of-range samples read pure zeros; "border" leaves them.
@@ -58,7 +59,7 @@ def uv_to_grid(uv: torch.Tensor, profile: str = "clean",
     """
     validate.choice("profile", profile, geometry.PROFILES)
     validate.choice("padding_mode", padding_mode, PADDING_MODES)
-    h, w = uv.shape[-2:]
+    h, w = uv.shape[-2:] if size is None else size
     x = 2 * uv[:, 0] / (w - 1) - 1 if w > 1 else torch.zeros_like(uv[:, 0])
     y = 2 * uv[:, 1] / (h - 1) - 1 if h > 1 else torch.zeros_like(uv[:, 1])
     if padding_mode == "zeros":

@@ -150,3 +150,19 @@ def test_training_refines_from_the_configured_step(tmp_path, monkeypatch):
                      "--pose-refine", "2", "--pose-refine-start", "0"]) == 0
     cfg = load_checkpoint(tmp_path / "last.pt")[2]
     assert (cfg.pose_refine, cfg.pose_refine_start) == (2, 0) and calls == [1, 1, 2]
+
+
+def test_strided_refinement_fits_a_subset_at_exact_positions(pair):
+    """stride 2 uses the pixels (2i, 2j): its residual is the full one's at those pixels (the
+    source still sampled at full size), and it recovers the rendered motion too."""
+    tgt, src, depth, G, Kp = pair
+    r_full, _ = residual_system(tgt, src, depth, G, Kp[None])
+    r_half, J_half = residual_system(tgt, src, depth, G, Kp[None], stride=2)
+    torch.testing.assert_close(r_half.reshape(1, 3, 48, 160), r_full.reshape(1, 3, 96, 320)[..., ::2, ::2])
+    assert J_half.shape == (1, 3 * 48 * 160, 6)
+    start = geometry.pose_vec_to_mat(torch.tensor([[0.0, 0.0, 0.0, 0.002, -0.004, 0.001]], dtype=torch.float64)) @ G
+    r0 = _rotation_error_deg(start, G)
+    refined = refine_pose(tgt, src, depth, start, Kp, iters=3, stride=2) @ start
+    assert _rotation_error_deg(refined, G) < r0 / 5
+    with pytest.raises(ValueError, match="stride: expected an int ≥ 1, got 0"):
+        refine_pose(tgt, src, depth, start, Kp, stride=0)
