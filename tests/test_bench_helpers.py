@@ -86,9 +86,11 @@ def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_
     monkeypatch.setattr(long_corridor, "write_figures", lambda *a: None)
     long_corridor.main([])
     assert long_corridor.recipe_config(**seen) == long_corridor.recipe_config()
-    long_corridor.main(["--pose-lr", "0", "--no-pyramid", "--size", "64x224"])
+    long_corridor.main(["--pose-lr", "0", "--no-pyramid", "--size", "64x224", "--pose-refine", "3"])
     assert seen["pose_lr"] is None and seen["pyramid"] is False and seen["size"] == (64, 224)
-    assert "64x224" in long_corridor.setting(long_corridor.recipe_config(**seen))
+    assert long_corridor.recipe_config(**seen).pose_refine == 3
+    line = long_corridor.setting(long_corridor.recipe_config(**seen))
+    assert "64x224" in line and "poses refined (3 Gauss-Newton steps from step 300)" in line
 
 
 def test_bound_runs_train_the_benchmark_recipe_and_return_its_averaged_networks():
