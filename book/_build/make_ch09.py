@@ -676,6 +676,29 @@ layouts (about 4 % lower). A PoseNet that also sees each pixel's image coordinat
 input channels, "CoordConv"; a probe, training seed 0) did not do better: 0.093, δ1 0.907, the
 three-video mean 0.086.
 
+**Refining the pose where the loss is taken.** If the photometric error prefers the true motion
+and PoseNet does not find it, the pose can be corrected before Eq. 1 is evaluated.
+`TrainConfig(pose_refine=2)` (`train --pose-refine 2`; in neither the paper nor the release)
+takes, from step 300 on, each pose PoseNet predicts and moves it by two robust Gauss-Newton
+steps on that pair's photometric residual with the current depth held (direct image alignment,
+the way DSO and LSD-SLAM track a camera), then takes the loss at the refined pose. The
+correction is a constant, so DepthNet learns under the better motion while PoseNet still gets
+its gradient through the product `D @ T` (`scdepth_mini.pose_refine`: Cauchy weights keep the
+car's pixels from dragging the pose; a step that does not lower the pair's cost is undone; the
+Jacobian's columns are secants of the source image over a tenth of a pixel along each pose
+component's step, because with the bilinear sample's exact derivative, which jumps at every
+pixel centre, the refined direction came out *worse* than PoseNet's). On seed 1000's
+consecutive pairs, with the 2000-step networks above, two steps take the translation direction
+error from a median 1.07° to 0.60° and the rotation error from 0.09° to nearly 0. Trained so
+(a probe, one thread, training seed 0, 2026-12-20, with a first form of the same refinement:
+finite differences through the whole warp, no undo, the same direction errors on those pairs;
+against the recipe's 0.092, δ1 0.899 and 0.085 on the same seed): seed 1000's AbsRel **0.082**, δ1 0.917, the three-video mean
+**0.073** (δ1 0.930). It is the largest single gain since the 96×320 pyramid. Its price is
+time: four refinements a step (both directions of both sources) took the step rate on two
+threads from 1.42 to about 0.85 per second, which the 10-minute budget cannot pay yet
+(`refine_pose(stride=2)` fits every second pixel along each axis at its exact position, about a
+quarter of the work; not yet measured in training).
+
 **Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
 than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one
 thread, the disparity heads' biases at 0; a probe, 2026-12-18), 11.6 % of seed 1000's pixels
