@@ -11,8 +11,8 @@ through ``correction @ T``.
 Residual: ``r = I_src(π(K · exp(δ) T X)) − I_tgt`` over every valid pixel and channel, with
 X = D_tgt · K⁻¹[u, v, 1]ᵀ; δ = (t, ω) a left perturbation (the Euler pose vector near 0,
 ``geometry.pose_vec_to_mat``). The Jacobian is the source image's slope along the pixel step
-each δ component makes (∂uv/∂δ in closed form, :func:`pose_jacobian`; the slope a secant of a
-tenth of a pixel, :func:`residual_system`). Each step
+each δ component makes (∂uv/∂δ in closed form, :func:`pose_jacobian`; the slope a secant,
+:func:`residual_system`). Each step
 solves ``(JᵀWJ + λ diag) δ = −JᵀWr`` with Cauchy weights ``W = 1 / (1 + (r/c)²)``, so pixels
 that no rigid motion explains (a moving car, occlusions) weigh little.
 """
@@ -25,7 +25,7 @@ import scdepth_mini.validate as validate
 import scdepth_mini.warp as warp
 
 DAMPING = 1e-6  # λ, relative to JᵀWJ's diagonal (Levenberg's damping; keeps a flat direction finite)
-SECANT_STEPS = (1e-3,) * 3 + (1e-4,) * 3  # ε of δ = (t, ω) for the Jacobian's secants (network units, radians)
+SECANT_STEPS = (1e-3,) * 3 + (1e-4,) * 3  # ε of δ = (t, ω) for the Jacobian's secants (depth's units, radians)
 
 
 def pose_jacobian(pts_src: torch.Tensor, K: torch.Tensor) -> torch.Tensor:
@@ -55,10 +55,14 @@ def residual_system(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: tor
     (N = ⌈H/s⌉·⌈W/s⌉), each still sampled at its exact position in the full-size source.
 
     Column k of J is a secant: the source sampled at ``uv + ε_k ∂uv/∂δ_k`` minus at ``uv``,
-    over ε_k (:data:`SECANT_STEPS`, a tenth of a pixel or less). The bilinear sample's exact
-    derivative is constant between pixel centres and jumps at each; with it the corridor's
-    translation direction came out worse than PoseNet's (median 1.28° against 1.07°, central
-    differences of the image 0.87°, these secants 0.60°; 19 held-out pairs, trained depth).
+    over ε_k (:data:`SECANT_STEPS`). For the corridor network at 96x320 (depth ≈ 0.4 units,
+    |t| ≈ 0.02 a frame) the translation steps move pixels by a median 0.5 px, the rotation
+    steps by 0.02 px. The bilinear sample's exact derivative is constant between pixel centres
+    and jumps at each; with it and that network's depth the translation direction came out worse
+    than PoseNet's (median 1.28° against 1.07°, central differences of the image 0.87°, these
+    secants 0.60°; 19 held-out pairs, two steps). The steps are in the depth's units: with the
+    true depth in metres (|t| ≈ 0.6) they are about 30× smaller in pixels, and steps of |t|/20
+    instead recovered a rendered motion less well (0.88° against 0.32°, tests).
     """
     b, c, full_h, full_w = img_tgt.shape
     uv, _ = geometry.reproject(depth_tgt, K, T_src_tgt, profile)
