@@ -61,7 +61,7 @@ def residual_system(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: tor
     and jumps at each; with it and that network's depth the translation direction came out worse
     than PoseNet's (median 1.28° against 1.07°, central differences of the image 0.87°, these
     secants 0.60°; 19 held-out pairs, two steps). The steps are in the depth's units: with the
-    true depth in metres (|t| ≈ 0.6) they are about 30× smaller in pixels, and steps of |t|/20
+    true depth in metres (|t| ≈ 0.6) they move pixels by hundredths of a pixel, and steps of |t|/20
     instead recovered a rendered motion less well (0.88° against 0.32°, tests).
     """
     b, c, full_h, full_w = img_tgt.shape
