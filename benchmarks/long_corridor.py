@@ -81,6 +81,11 @@ Nor more steps: the same run evaluated every 500 steps (one thread, 2026-12-20, 
 gave seed 1000 0.090, 0.092, 0.091, 0.090 and three-video means 0.084, 0.085, 0.082, 0.081 at
 1500, 2000, 2500 and 3000 steps: the recipe has reached its plateau by 2000, so a faster step
 would not buy accuracy.
+Not yet in the recipe: PoseNet's poses refined before the loss (``--pose-refine 2``,
+``TrainConfig.pose_refine``; two Gauss-Newton steps on each pair's photometric residual from
+step 300, book chapter 9). Probe (one thread, 2026-12-20, training seed 0): seed 1000 0.082,
+δ1 0.918, three-video mean 0.071 (δ1 0.932), against 0.092, 0.899, 0.085; but a step costs
+about 1.7x as much (two threads: 1.42 → ~0.85 steps/s).
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;

@@ -693,7 +693,8 @@ error from a median 1.07° to 0.60° and the rotation error from 0.09° to nearl
 (a probe, one thread, training seed 0, 2026-12-20, with a first form of the same refinement:
 finite differences through the whole warp, no undo, the same direction errors on those pairs;
 against the recipe's 0.092, δ1 0.899 and 0.085 on the same seed): seed 1000's AbsRel **0.082**, δ1 0.917, the three-video mean
-**0.073** (δ1 0.930). It is the largest single gain since the 96×320 pyramid. Its price is
+**0.073** (δ1 0.930); the library's form (`pose_refine=2`, the same seed) 0.082, δ1 0.918, the
+three-video mean 0.071 (δ1 0.932). It is the largest single gain since the 96×320 pyramid. Its price is
 time: four refinements a step (both directions of both sources) took the step rate on two
 threads from 1.42 to about 0.85 per second, which the 10-minute budget cannot pay yet
 (`refine_pose(stride=2)` fits every second pixel along each axis at its exact position, about a
