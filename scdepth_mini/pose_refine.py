@@ -163,7 +163,8 @@ def refine_snippet_poses(img_tgt: torch.Tensor, imgs_src: list, depth_tgt, depth
     the view it warps from: per source, ``T_src_tgt`` with ``depth_tgt`` and ``T_tgt_src`` with
     that source's depth. Depths are (B,1,H,W) or lists over scales (index 0 full size); poses
     (B,6)/(B,4,4). Returns (refined T_src_tgt list, refined T_tgt_src list) as ``D @ T``
-    (B,4,4), differentiable in T."""
+    (B,4,4), differentiable in T. A weakly rectified source's black border is not masked out
+    here (the Cauchy weights make its large residuals count little)."""
     def full(d):
         return d if isinstance(d, torch.Tensor) else d[0]
 
