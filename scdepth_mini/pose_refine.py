@@ -65,14 +65,15 @@ def residual_system(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: tor
     instead recovered a rendered motion less well (0.88° against 0.32°, tests).
     """
     b, c, full_h, full_w = img_tgt.shape
-    uv, _ = geometry.reproject(depth_tgt, K, T_src_tgt, profile)
-    uv, img_tgt, depth_tgt = (x[..., ::stride, ::stride] for x in (uv, img_tgt, depth_tgt))
-    h, w = uv.shape[-2:]
+    img_tgt, depth_tgt = img_tgt[..., ::stride, ::stride], depth_tgt[..., ::stride, ::stride]
+    h, w = depth_tgt.shape[-2:]
+    pts = geometry.transform(T_src_tgt, _strided_points(depth_tgt, K, stride))  # (B,3,h,w), source camera
+    uv, _ = geometry.project(pts, K)  # only the pixels the fit uses, each projected once
+    pts = pts.reshape(b, 3, h * w)
     steps = torch.tensor((0.0,) + (SECANT_STEPS if jacobian else ()), dtype=uv.dtype, device=uv.device)
     n = len(steps)
     uv_all = uv.reshape(b, 2, 1, h * w)
     if jacobian:
-        pts = geometry.transform(T_src_tgt, _strided_points(depth_tgt, K, stride)).reshape(b, 3, h * w)
         d_uv = torch.cat([torch.zeros_like(pts[:, :2, None]), pose_jacobian(pts, K)], 2)  # (B,2,7,N)
         uv_all = uv_all + steps.view(1, 1, n, 1) * d_uv  # the base and the six moves
     grid, align = warp.uv_to_grid(uv_all.transpose(1, 2).reshape(b * n, 2, h, w), profile, "zeros",
