@@ -96,6 +96,7 @@ Usage: python benchmarks/long_corridor.py [--steps 2000] [--size 96x320] [--num-
                                           [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
                                           [--ema 0.99] [--init-depth D] [--auto-mask] [--batch-size 2]
                                           [--no-half-res-decoder] [--antialias] [--pose-refine N]
+                                          [--pose-refine-stride S]
 (``--batch-size 4 --steps 800 --no-half-res-decoder``: the recipe before the sixth change.)
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
@@ -120,7 +121,8 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 # The benchmark's recipe: CORRIDOR plus the settings each documented above (main's defaults)
 RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, num_scales=3, pose_cycle=0.5,
               ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
-              half_res_decoder=True, antialias=False, pose_refine=0)
+              half_res_decoder=True, antialias=False, pose_refine=0,
+              pose_refine_stride=1)
 
 
 def recipe_config(**changes):
@@ -149,8 +151,14 @@ def setting(cfg) -> str:
             f"{'' if loss.use_auto_mask else 'no auto-mask, '}batch {cfg.batch_size}, "
             f"{'half-size decoder, ' if cfg.half_res_decoder else ''}"
             f"{'area-sampled pixels, ' if cfg.antialias else ''}"
-            f"{f'poses refined ({cfg.pose_refine} Gauss-Newton steps from step {cfg.pose_refine_start}), ' if cfg.pose_refine else ''}"
+            f"{refined(cfg) if cfg.pose_refine else ''}"
             f"{cfg.train_frames} frames from {cfg.train_sequences} layout(s)")
+
+
+def refined(cfg) -> str:
+    """The setting line's words for the pose refinement (cfg.pose_refine > 0)."""
+    every = f" at pixel stride {cfg.pose_refine_stride}" if cfg.pose_refine_stride > 1 else ""
+    return f"poses refined ({cfg.pose_refine} Gauss-Newton steps{every} from step {cfg.pose_refine_start}), "
 
 
 def corridor_run(**options) -> "tuple[dict, dict]":
@@ -229,6 +237,8 @@ def main(argv=None) -> None:
                     help="area-sampled pixels in every render, training and held-out (TrainConfig.antialias)")
     ap.add_argument("--pose-refine", type=int, default=RECIPE["pose_refine"],
                     help="Gauss-Newton steps on each PoseNet pose before the loss (TrainConfig.pose_refine; 0: off)")
+    ap.add_argument("--pose-refine-stride", type=int, default=RECIPE["pose_refine_stride"],
+                    help="the refinement fits every S-th pixel along each axis (TrainConfig.pose_refine_stride)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(**{**{k: getattr(args, k) for k in RECIPE}, "pose_lr": args.pose_lr or None})

@@ -158,13 +158,13 @@ def refine_pose(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.T
 
 
 def refine_snippet_poses(img_tgt: torch.Tensor, imgs_src: list, depth_tgt, depths_src: list, poses: list,
-                         poses_inv: list, K: torch.Tensor, iters: int, profile: str = "clean"
-                         ) -> tuple[list, list]:
+                         poses_inv: list, K: torch.Tensor, iters: int, profile: str = "clean",
+                         stride: int = 1) -> tuple[list, list]:
     """A snippet's PoseNet poses, each refined (:func:`refine_pose`) with the full-size depth of
     the view it warps from: per source, ``T_src_tgt`` with ``depth_tgt`` and ``T_tgt_src`` with
     that source's depth. Depths are (B,1,H,W) or lists over scales (index 0 full size); poses
     (B,6)/(B,4,4). Returns (refined T_src_tgt list, refined T_tgt_src list) as ``D @ T``
-    (B,4,4), differentiable in T. A weakly rectified source's black border is not masked out
+    (B,4,4), differentiable in T; ``stride`` as :func:`refine_pose`'s. A weakly rectified source's black border is not masked out
     here (the Cauchy weights make its large residuals count little)."""
     def full(d):
         return d if isinstance(d, torch.Tensor) else d[0]
@@ -172,6 +172,6 @@ def refine_snippet_poses(img_tgt: torch.Tensor, imgs_src: list, depth_tgt, depth
     fwd, bwd = [], []
     for src, d_src, P, P_inv in zip(imgs_src, depths_src, poses, poses_inv):
         P, P_inv = geometry.as_matrix(P, "T_src_tgt"), geometry.as_matrix(P_inv, "T_tgt_src")
-        fwd.append(refine_pose(img_tgt, src, full(depth_tgt), P, K, iters, profile=profile) @ P)
-        bwd.append(refine_pose(src, img_tgt, full(d_src), P_inv, K, iters, profile=profile) @ P_inv)
+        fwd.append(refine_pose(img_tgt, src, full(depth_tgt), P, K, iters, profile=profile, stride=stride) @ P)
+        bwd.append(refine_pose(src, img_tgt, full(d_src), P_inv, K, iters, profile=profile, stride=stride) @ P_inv)
     return fwd, bwd

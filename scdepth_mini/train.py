@@ -76,6 +76,7 @@ class TrainConfig:
     half_res_decoder: bool = False   # NOT the release: DepthNet's decoder stops at H/2, upsampled ×2
     pose_refine: int = 0             # NOT the release: Gauss-Newton steps on each PoseNet pose before the loss (0: off)
     pose_refine_start: int = 300     # the first step that refines (DepthNet's depth roughly right by then)
+    pose_refine_stride: int = 1      # the refinement fits every s-th pixel along each axis (about s² times cheaper)
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
     workers: int = 0                 # processes reading and augmenting snippets ahead (0: this one; same results)
@@ -97,6 +98,9 @@ class TrainConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ValueError(f"TrainConfig.{name}: expected an int ≥ 0, got {value!r}")
+        if isinstance(self.pose_refine_stride, bool) or not isinstance(self.pose_refine_stride, int) \
+                or self.pose_refine_stride < 1:
+            raise ValueError(f"TrainConfig.pose_refine_stride: expected an int ≥ 1, got {self.pose_refine_stride!r}")
         for name in ("lr",) + (("pose_lr",) if self.pose_lr is not None else ()):
             value = getattr(self, name)
             if not (isinstance(value, float) and math.isfinite(value) and value > 0):
@@ -213,8 +217,8 @@ def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False):
     """Eq. 1's terms (:class:`~scdepth_mini.objective.LossTerms`) of a collated batch: images
     normalised, ``model`` (a SnippetModel) run on target and sources, the poses PoseNet's or,
     with ``pose_source="gt"``, the snippets' true T_src_tgt (B,S,4,4), scaled, and its inverse.
-    ``refine``: PoseNet's poses refined first (``cfg.pose_refine`` Gauss-Newton steps each,
-    :func:`~scdepth_mini.pose_refine.refine_snippet_poses`)."""
+    ``refine``: PoseNet's poses refined first (``cfg.pose_refine`` Gauss-Newton steps each on
+    every ``cfg.pose_refine_stride``-th pixel, :func:`~scdepth_mini.pose_refine.refine_snippet_poses`)."""
     img_tgt = normalize(batch.img_tgt.to(device))
     srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
     depth_tgt, depths_src, poses, poses_inv = model(img_tgt, srcs)
@@ -225,7 +229,8 @@ def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False):
         poses_inv = [inverse_pose(P) for P in poses]
     elif refine and cfg.pose_refine:
         poses, poses_inv = refine_snippet_poses(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv,
-                                                batch.K.to(device), cfg.pose_refine, cfg.loss.profile)
+                                                batch.K.to(device), cfg.pose_refine, cfg.loss.profile,
+                                                cfg.pose_refine_stride)
     content = None if batch.content_src is None else [batch.content_src[:, s].to(device) for s in range(len(srcs))]
     return snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), cfg.loss,
                         content)
