@@ -81,11 +81,22 @@ Nor more steps: the same run evaluated every 500 steps (one thread, 2026-12-20, 
 gave seed 1000 0.090, 0.092, 0.091, 0.090 and three-video means 0.084, 0.085, 0.082, 0.081 at
 1500, 2000, 2500 and 3000 steps: the recipe has reached its plateau by 2000, so a faster step
 would not buy accuracy.
-Not yet in the recipe: PoseNet's poses refined before the loss (``--pose-refine 2``,
-``TrainConfig.pose_refine``; two Gauss-Newton steps on each pair's photometric residual from
-step 300, book chapter 9). Probe (one thread, 2026-12-20, training seed 0): seed 1000 0.082,
-δ1 0.918, three-video mean 0.071 (δ1 0.932), against 0.092, 0.899, 0.085; but a step costs
-about 1.7x as much (two threads: 1.42 → ~0.85 steps/s).
+A seventh, not the release: PoseNet's poses refined before the loss (``--pose-refine``,
+``TrainConfig.pose_refine``; Gauss-Newton steps on each pair's photometric residual from step
+300, book chapter 9). Probes (one thread, 2026-12-20, training seed 0; seed 1000's AbsRel, δ1,
+the three-video mean and its δ1; without: 0.092, 0.899, 0.085): two steps on every pixel 0.082,
+0.918, 0.071, 0.932, but a step costs about 1.7x as much (two threads: 1.42 → ~0.85 steps/s);
+two steps on every second pixel along each axis (``--pose-refine-stride 2``) 0.086, 0.915,
+0.073, 0.930; one step at stride 2 0.088, 0.914, 0.074, 0.931, for the least time (on one
+batch, one thread, medians of eight: the four refinements of a step take 440 ms with two steps
+at stride 1, 140 ms at stride 2, 75 ms with one step at stride 2; the step without them about
+1.05 s). Continued to 2500 and 3000 steps the stride-2
+two-step run gave 0.087 and 0.086 (three-video 0.075, 0.076): no gain from more steps. The
+recipe takes one step at stride 2; its benchmark run (two threads, training seed 0, 2026-12-20)
+gave seed 1000 0.0869, δ1 0.911, scale std 0.037, fitness 0.679 (without, 2026-12-18: 0.0898,
+0.910, 0.037, 0.649), three-video means 0.076 / 0.928 (0.083 / 0.920), 200-frame means 0.068 /
+0.953 (0.072 / 0.944), at 1.06 steps/s (31.7 minutes; the machine ran a one-thread step without
+refinement in about 1.05 s that day, the run without refinement had 1.66 steps/s two days before).
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
@@ -121,8 +132,8 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 # The benchmark's recipe: CORRIDOR plus the settings each documented above (main's defaults)
 RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, num_scales=3, pose_cycle=0.5,
               ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
-              half_res_decoder=True, antialias=False, pose_refine=0,
-              pose_refine_stride=1)
+              half_res_decoder=True, antialias=False, pose_refine=1,
+              pose_refine_stride=2)
 
 
 def recipe_config(**changes):
@@ -158,7 +169,8 @@ def setting(cfg) -> str:
 def refined(cfg) -> str:
     """The setting line's words for the pose refinement (cfg.pose_refine > 0)."""
     every = f" at pixel stride {cfg.pose_refine_stride}" if cfg.pose_refine_stride > 1 else ""
-    return f"poses refined ({cfg.pose_refine} Gauss-Newton steps{every} from step {cfg.pose_refine_start}), "
+    steps = f"{cfg.pose_refine} Gauss-Newton step{'s' if cfg.pose_refine > 1 else ''}"
+    return f"poses refined ({steps}{every} from step {cfg.pose_refine_start}), "
 
 
 def corridor_run(**options) -> "tuple[dict, dict]":

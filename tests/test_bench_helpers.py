@@ -90,11 +90,13 @@ def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_
     assert seen["pose_lr"] is None and seen["pyramid"] is False and seen["size"] == (64, 224)
     assert long_corridor.recipe_config(**seen).pose_refine == 3
     line = long_corridor.setting(long_corridor.recipe_config(**seen))
-    assert "64x224" in line and "poses refined (3 Gauss-Newton steps from step 300)" in line
-    long_corridor.main(["--pose-refine", "1", "--pose-refine-stride", "2"])
-    assert long_corridor.recipe_config(**seen).pose_refine_stride == 2
-    assert "(1 Gauss-Newton steps at pixel stride 2 from step 300)" in long_corridor.setting(
+    assert "64x224" in line and "poses refined (3 Gauss-Newton steps at pixel stride 2 from step 300)" in line
+    long_corridor.main(["--pose-refine-stride", "1"])
+    assert long_corridor.recipe_config(**seen).pose_refine_stride == 1
+    assert "poses refined (1 Gauss-Newton step from step 300)" in long_corridor.setting(
         long_corridor.recipe_config(**seen))
+    long_corridor.main(["--pose-refine", "0"])
+    assert "poses refined" not in long_corridor.setting(long_corridor.recipe_config(**seen))
 
 
 def test_bound_runs_train_the_benchmark_recipe_and_return_its_averaged_networks():

@@ -696,9 +696,16 @@ against the recipe's 0.092, δ1 0.899 and 0.085 on the same seed): seed 1000's A
 **0.073** (δ1 0.930); the library's form (`pose_refine=2`, the same seed) 0.082, δ1 0.918, the
 three-video mean 0.071 (δ1 0.932). It is the largest single gain since the 96×320 pyramid. Its price is
 time: four refinements a step (both directions of both sources) took the step rate on two
-threads from 1.42 to about 0.85 per second, which the 10-minute budget cannot pay yet
-(`refine_pose(stride=2)` fits every second pixel along each axis at its exact position, about a
-quarter of the work; not yet measured in training).
+threads from 1.42 to about 0.85 per second. Two cheaper forms keep most of the gain (probes,
+one thread, training seed 0, 2026-12-20): fitting every second pixel along each axis
+(`pose_refine_stride=2`; each still sampled at its exact position in the full-size source), two
+steps: 0.086, δ1 0.915, three-video mean 0.073 (δ1 0.930); the same with one step
+(`pose_refine=1`): 0.088, δ1 0.914, 0.074 (δ1 0.931). On one batch (one thread, medians of
+eight) the four refinements of a step took 440 ms with two steps at stride 1, 140 ms at stride
+2, 75 ms with one step at stride 2, against about 1.05 s for the step without them. More steps do not buy more: the stride-2 two-step run continued to 2500
+and 3000 steps gave 0.087 and 0.086 (three-video 0.075 and 0.076). The benchmark's recipe takes
+the one-step stride-2 form, which costs least: the benchmark figures printed above (from
+`benchmarks/results.json`) are its run.
 
 **Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
 than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one
