@@ -91,16 +91,12 @@ class TrainConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 64 or value % 32:
                 raise ValueError(f"TrainConfig.{name}: expected a multiple of 32 (≥ 64), got {value!r}")
-        for name in ("train_frames", "train_sequences", "val_frames", "batch_size", "steps", "offset"):
-            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
-                raise ValueError(f"TrainConfig.{name}: expected an int ≥ 1, got {getattr(self, name)!r}")
-        for name in ("pose_refine", "pose_refine_start"):
+        counts = {"train_frames": 1, "train_sequences": 1, "val_frames": 1, "batch_size": 1, "steps": 1, "offset": 1,
+                  "pose_refine": 0, "pose_refine_start": 0, "pose_refine_stride": 1}  # field: its least value
+        for name, least in counts.items():
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ValueError(f"TrainConfig.{name}: expected an int ≥ 0, got {value!r}")
-        if isinstance(self.pose_refine_stride, bool) or not isinstance(self.pose_refine_stride, int) \
-                or self.pose_refine_stride < 1:
-            raise ValueError(f"TrainConfig.pose_refine_stride: expected an int ≥ 1, got {self.pose_refine_stride!r}")
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise ValueError(f"TrainConfig.{name}: expected an int ≥ {least}, got {value!r}")
         for name in ("lr",) + (("pose_lr",) if self.pose_lr is not None else ()):
             value = getattr(self, name)
             if not (isinstance(value, float) and math.isfinite(value) and value > 0):

@@ -134,26 +134,26 @@ def test_training_refines_from_the_configured_step(tmp_path, monkeypatch):
     real = train_mod.refine_snippet_poses
 
     def counting(*args):
-        calls.append(args[-3] if args[-1] == 1 else args[-3:][::2])  # iters (and stride when not 1)
+        calls.append(args[-3:][::2])  # (iters, stride)
         return real(*args)
 
     monkeypatch.setattr(train_mod, "refine_snippet_poses", counting)
     base = dict(height=64, width=96, steps=3, val_every=0)
     train(TrainConfig.preset("cpu-tiny", **base, pose_refine=1, pose_refine_start=1), progress=False)
-    assert calls == [1, 1]
+    assert calls == [(1, 1), (1, 1)]
     train(TrainConfig.preset("cpu-tiny", **base, pose_refine=0, pose_refine_start=0), progress=False)
-    assert calls == [1, 1]
-    for name, bad in (("pose_refine", -1), ("pose_refine_start", 1.5), ("pose_refine", True)):
-        with pytest.raises(ValueError, match=f"TrainConfig.{name}: expected an int ≥ 0, got {bad!r}"):
+    assert calls == [(1, 1), (1, 1)]
+    bad_values = (("pose_refine", -1, 0), ("pose_refine_start", 1.5, 0), ("pose_refine", True, 0),
+                  ("pose_refine_stride", 0, 1), ("pose_refine_stride", 2.0, 1), ("pose_refine_stride", True, 1),
+                  ("steps", True, 1), ("batch_size", 0, 1))  # the counts share one check: bools are not counts
+    for name, bad, least in bad_values:
+        with pytest.raises(ValueError, match=f"TrainConfig.{name}: expected an int ≥ {least}, got {bad!r}"):
             TrainConfig(**{name: bad})
-    for bad in (0, 2.0, True):
-        with pytest.raises(ValueError, match=f"TrainConfig.pose_refine_stride: expected an int ≥ 1, got {bad!r}"):
-            TrainConfig(pose_refine_stride=bad)
     assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
                      "--pose-refine", "2", "--pose-refine-start", "0", "--pose-refine-stride", "2"]) == 0
     cfg = load_checkpoint(tmp_path / "last.pt")[2]
     assert (cfg.pose_refine, cfg.pose_refine_start, cfg.pose_refine_stride) == (2, 0, 2)
-    assert calls == [1, 1, (2, 2)]
+    assert calls == [(1, 1), (1, 1), (2, 2)]
 
 
 def test_strided_refinement_fits_a_subset_at_exact_positions(pair):
