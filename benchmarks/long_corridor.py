@@ -96,7 +96,18 @@ recipe takes one step at stride 2; its benchmark run (two threads, training seed
 gave seed 1000 0.0869, δ1 0.911, scale std 0.037, fitness 0.679 (without, 2026-12-18: 0.0898,
 0.910, 0.037, 0.649), three-video means 0.076 / 0.928 (0.083 / 0.920), 200-frame means 0.068 /
 0.953 (0.072 / 0.944), at 1.06 steps/s (31.7 minutes; the machine ran a one-thread step without
-refinement in about 1.05 s that day, the run without refinement had 1.66 steps/s two days before).
+refinement in about 1.05 s that day, the run without refinement had 1.66 steps/s two days before). Rerun on 2026-12-22 (the same code, recipe and seed, a
+faster machine: 2.77 steps/s) it took 12.1 minutes and gave 0.0855, δ1 0.918, scale std 0.041,
+fitness 0.641, three-video means 0.075 / 0.929, 200-frame means 0.065 / 0.955: the same run differs
+between days by about 0.0015 in AbsRel and 0.007 in δ1 (each day's machine differs; not traced further).
+Seed noise: the recipe from training seed 1 (probe, one thread, 2026-12-22) gave seed 1000 0.096,
+δ1 0.904, three-video mean 0.084 (seed 0: 0.088, 0.914, 0.074). Not better (probes, one thread,
+2026-12-22): one call of each network a step on its inputs stacked (``--stack-frames``,
+``TrainConfig.stack_frames``; BatchNorm statistics over the stack; on one batch 16 % / 24 % less
+time for DepthNet / PoseNet) 0.086 / 0.108, δ1 0.909 / 0.899, three-video 0.078 / 0.091 on seeds
+0 / 1; a wider disparity range (α·sigmoid + 0.01 with α 20 / 40, not 10, started at depth 0.2, a
+patched ``disp_to_depth``: the car's pixels within 4 m sat on the floor of 0.0999 units, 3.4 m at
+the learned 34 m per unit) 0.092 / 0.089, δ1 0.900 / 0.906 (seed 0); ``--offset 2`` 0.368.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
@@ -107,7 +118,7 @@ Usage: python benchmarks/long_corridor.py [--steps 2000] [--size 96x320] [--num-
                                           [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
                                           [--ema 0.99] [--init-depth D] [--auto-mask] [--batch-size 2]
                                           [--no-half-res-decoder] [--antialias] [--pose-refine N]
-                                          [--pose-refine-stride S]
+                                          [--pose-refine-stride S] [--no-stack-frames]
 (``--batch-size 4 --steps 800 --no-half-res-decoder``: the recipe before the sixth change.)
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
@@ -133,7 +144,7 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, num_scales=3, pose_cycle=0.5,
               ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
               half_res_decoder=True, antialias=False, pose_refine=1,
-              pose_refine_stride=2)
+              pose_refine_stride=2, stack_frames=False)
 
 
 def recipe_config(**changes):
@@ -163,6 +174,7 @@ def setting(cfg) -> str:
             f"{'half-size decoder, ' if cfg.half_res_decoder else ''}"
             f"{'area-sampled pixels, ' if cfg.antialias else ''}"
             f"{refined(cfg) if cfg.pose_refine else ''}"
+            f"{'frames stacked, ' if cfg.stack_frames else ''}"
             f"{cfg.train_frames} frames from {cfg.train_sequences} layout(s)")
 
 
@@ -251,6 +263,8 @@ def main(argv=None) -> None:
                     help="Gauss-Newton steps on each PoseNet pose before the loss (TrainConfig.pose_refine; 0: off)")
     ap.add_argument("--pose-refine-stride", type=int, default=RECIPE["pose_refine_stride"],
                     help="the refinement fits every S-th pixel along each axis (TrainConfig.pose_refine_stride)")
+    ap.add_argument("--stack-frames", action=argparse.BooleanOptionalAction, default=RECIPE["stack_frames"],
+                    help="one call of each network a step on the frames stacked (TrainConfig.stack_frames; not the release)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(**{**{k: getattr(args, k) for k in RECIPE}, "pose_lr": args.pose_lr or None})

@@ -77,6 +77,7 @@ class TrainConfig:
     pose_refine: int = 0             # NOT the release: Gauss-Newton steps on each PoseNet pose before the loss (0: off)
     pose_refine_start: int = 300     # the first step that refines (DepthNet's depth roughly right by then)
     pose_refine_stride: int = 1      # the refinement fits every s-th pixel along each axis (about s² times cheaper)
+    stack_frames: bool = False       # NOT the release: one call of each network a step, inputs stacked (book ch. 9)
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
     workers: int = 0                 # processes reading and augmenting snippets ahead (0: this one; same results)
@@ -107,6 +108,7 @@ class TrainConfig:
             depth_to_logit(self.init_depth, name="TrainConfig.init_depth")
         validation.flag("TrainConfig.half_res_decoder", self.half_res_decoder)
         validation.flag("TrainConfig.antialias", self.antialias)
+        validation.flag("TrainConfig.stack_frames", self.stack_frames)
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:
@@ -180,17 +182,24 @@ def build_networks(cfg: TrainConfig, device: torch.device) -> tuple[DepthNet, Po
 class SnippetModel(torch.nn.Module):
     """Both networks behind one forward (so DDP sees one forward per backward).
 
-    forward(img_tgt (B,3,H,W), imgs_src list of (B,3,H,W), normalised) → (depth_tgt,
-    depths_src, poses, poses_inv): DepthNet on every frame, PoseNet both ways per source,
-    each call separate as in the release (BatchNorm statistics per frame). With
-    ``pose_net=None`` (``pose_source="gt"``) poses and poses_inv are None.
+    forward(img_tgt (B,3,H,W), imgs_src list of S (B,3,H,W), normalised) → (depth_tgt,
+    depths_src, poses, poses_inv): DepthNet on every frame, PoseNet both ways per source
+    (poses T_src_tgt (B,6), poses_inv T_tgt_src), each call separate as in the release
+    (BatchNorm statistics per frame). ``stack_frames`` (NOT the release): one DepthNet call on
+    the 1+S frames stacked (batch (1+S)·B) and one PoseNet call on the 2S pairs stacked (batch
+    2S·B): the same outputs in eval mode, BatchNorm statistics over the stack in training, and
+    fewer, larger convolutions (faster on a CPU). With ``pose_net=None`` (``pose_source="gt"``)
+    poses and poses_inv are None.
     """
 
-    def __init__(self, depth_net: DepthNet, pose_net: "PoseNet | None"):
+    def __init__(self, depth_net: DepthNet, pose_net: "PoseNet | None", stack_frames: bool = False):
         super().__init__()
-        self.depth_net, self.pose_net = depth_net, pose_net
+        validation.flag("stack_frames", stack_frames)
+        self.depth_net, self.pose_net, self.stack_frames = depth_net, pose_net, stack_frames
 
     def forward(self, img_tgt, imgs_src):
+        if self.stack_frames:
+            return self._stacked(img_tgt, list(imgs_src))
         depth_tgt = self.depth_net(img_tgt)
         depths_src = [self.depth_net(src) for src in imgs_src]
         if self.pose_net is None:
@@ -198,6 +207,20 @@ class SnippetModel(torch.nn.Module):
         poses = [self.pose_net(img_tgt, src) for src in imgs_src]      # T_src_tgt
         poses_inv = [self.pose_net(src, img_tgt) for src in imgs_src]  # T_tgt_src (a second pass)
         return depth_tgt, depths_src, poses, poses_inv
+
+    def _stacked(self, img_tgt, imgs_src):
+        """forward's outputs from one call of each network on the frames / pairs stacked."""
+        B, S = img_tgt.shape[0], len(imgs_src)
+        out = self.depth_net(torch.cat([img_tgt, *imgs_src]))
+        if isinstance(out, list):  # scales, each ((1+S)·B,1,h,w) → per frame, its list of scales
+            per_scale = [d.split(B) for d in out]
+            frames = [[scale[k] for scale in per_scale] for k in range(1 + S)]
+        else:
+            frames = list(out.split(B))
+        if self.pose_net is None:
+            return frames[0], frames[1:], None, None
+        pairs = self.pose_net(torch.cat([img_tgt] * S + imgs_src), torch.cat(imgs_src + [img_tgt] * S)).split(B)
+        return frames[0], frames[1:], list(pairs[:S]), list(pairs[S:])
 
 
 def build_optimizer(cfg: TrainConfig, depth_net: DepthNet, pose_net: PoseNet) -> torch.optim.Adam:
@@ -253,7 +276,7 @@ def validate(nets: dict, val, cfg: TrainConfig, device) -> dict:
     if not isinstance(val, SnippetDataset):
         return validate_depth(nets["depth_net"], val)
     modes = {name: net.training for name, net in nets.items()}
-    model, sums = SnippetModel(nets["depth_net"], nets["pose_net"]).eval(), {}
+    model, sums = SnippetModel(nets["depth_net"], nets["pose_net"], cfg.stack_frames).eval(), {}
     with torch.no_grad():
         for first in range(0, len(val), cfg.batch_size):
             batch = collate([val[i] for i in range(first, min(first + cfg.batch_size, len(val)))])
@@ -295,7 +318,8 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
     if resume is not None:
         start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer, average)
     result = average.nets if average is not None else nets  # the model the run delivers
-    model = distributed.wrap(SnippetModel(depth_net, pose_net if cfg.pose_source == "net" else None), world, device)
+    model = distributed.wrap(SnippetModel(depth_net, pose_net if cfg.pose_source == "net" else None,
+                                               cfg.stack_frames), world, device)
     data, val = training_datasets(cfg, report=tqdm.write if progress and world.is_main else None)
     out = Path(out_dir) if out_dir is not None and world.is_main else None
     t0, last = time.perf_counter(), None

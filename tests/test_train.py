@@ -238,3 +238,54 @@ def test_workers_train_the_same_weights():
         assert all(torch.equal(wx[k], wy[k]) for k in wx)
     with pytest.raises(ValueError, match="TrainConfig.workers: expected an int ≥ 0"):
         TrainConfig(workers=-2)
+
+
+@pytest.mark.parametrize("num_scales", [1, 3])
+def test_stacked_frames_give_the_separate_calls_outputs_in_eval_mode(num_scales):
+    """SnippetModel(stack_frames=True) runs each network once on the frames / pairs stacked; in
+    eval mode (BatchNorm's running statistics, so each image's output depends on it alone) that
+    is the separate calls' depths (every scale) and both PoseNet passes, in the same order; with
+    pose_net None its poses are None as the separate path's."""
+    from scdepth_mini.models import DepthNet, PoseNet
+    from scdepth_mini.train import SnippetModel
+    torch.manual_seed(0)
+    depth_net, pose_net = DepthNet("tiny", num_scales=num_scales).eval(), PoseNet("tiny").eval()
+    tgt, srcs = torch.randn(2, 3, 64, 96), [torch.randn(2, 3, 64, 96) for _ in range(2)]
+    with torch.no_grad():
+        apart = SnippetModel(depth_net, pose_net)(tgt, srcs)
+        stacked = SnippetModel(depth_net, pose_net, stack_frames=True)(tgt, srcs)
+        no_pose = SnippetModel(depth_net, None, stack_frames=True)(tgt, srcs)
+    flat = lambda d: d if isinstance(d, list) else [d]
+    for a, b in zip([apart[0], *apart[1]], [stacked[0], *stacked[1]]):
+        assert len(flat(a)) == len(flat(b)) == num_scales
+        for x, y in zip(flat(a), flat(b)):
+            torch.testing.assert_close(y, x, rtol=1e-5, atol=1e-6)
+    for a, b in zip(apart[2] + apart[3], stacked[2] + stacked[3]):
+        assert b.shape == (2, 6)
+        torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-7)
+    assert no_pose[2] is None and no_pose[3] is None and len(no_pose[1]) == 2
+
+
+def test_stack_frames_trains_with_batchnorm_over_the_stack_and_reaches_the_checkpoint(tmp_path):
+    """In training mode the stacked call's BatchNorm normalises over all 3·B frames, so its
+    depths differ from the separate calls' (each normalised over its own B); a bad value is a
+    clear error; the CLI's --stack-frames lands in the checkpoint's config."""
+    from scdepth_mini import cli
+    from scdepth_mini.models import DepthNet
+    from scdepth_mini.train import SnippetModel
+    torch.manual_seed(0)
+    depth_net = DepthNet("tiny").train()
+    tgt, srcs = torch.randn(2, 3, 64, 96), [torch.randn(2, 3, 64, 96) + k for k in (1, 2)]
+    with torch.no_grad():
+        apart = SnippetModel(depth_net, None)(tgt, srcs)[0]
+        stacked = SnippetModel(depth_net, None, stack_frames=True)(tgt, srcs)[0]
+        alone = depth_net(torch.cat([tgt, *srcs]))[:2]
+    torch.testing.assert_close(stacked, alone)
+    assert (stacked - apart).abs().max() > 1e-3
+    with pytest.raises(ValueError, match="TrainConfig.stack_frames: expected True or False, got 1"):
+        tiny(stack_frames=1)
+    with pytest.raises(ValueError, match="stack_frames: expected True or False, got 'yes'"):
+        SnippetModel(depth_net, None, stack_frames="yes")
+    assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
+                     "--stack-frames"]) == 0
+    assert load_checkpoint(tmp_path / "last.pt")[2].stack_frames is True

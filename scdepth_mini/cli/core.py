@@ -95,6 +95,8 @@ def _add_train(sub) -> None:
                    help="the first training step that refines the poses (default 300)")
     p.add_argument("--pose-refine-stride", type=int, metavar="S",
                    help="the refinement fits every S-th pixel along each axis (default 1; 2 is about 3x cheaper)")
+    p.add_argument("--stack-frames", action="store_true", default=None,
+                   help="one call of each network per step on the frames stacked (not the release; faster on a CPU)")
     p.add_argument("--pose-source", choices=("net", "gt"),
                    help="poses of the warps: PoseNet (default) or the true ones (diagnostic: perfect ego-motion)")
     p.set_defaults(func=_train)
@@ -195,7 +197,7 @@ def _train_config(args: argparse.Namespace):
                                   init_depth=args.init_depth, half_res_decoder=args.half_res_decoder,
                                   antialias=args.antialias, pose_refine=args.pose_refine,
                                   pose_refine_start=args.pose_refine_start,
-                                  pose_refine_stride=args.pose_refine_stride,
+                                  pose_refine_stride=args.pose_refine_stride, stack_frames=args.stack_frames,
                                   data=args.data, data_step=args.data_step, data_fov=args.fov,
                                   workers=args.workers).items()
             if v is not None}
