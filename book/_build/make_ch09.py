@@ -726,7 +726,12 @@ down; and running each network once a step on all its inputs stacked (`TrainConf
 means 0.078 and 0.091: BatchNorm's statistics over three frames of one snippet, or over a pair
 and its reverse, cost more than the time saves, so the recipe keeps the release's separate calls.
 Sources two frames away (`offset=2`: twice the baseline for the far surfaces), worse at 1000
-steps in an earlier recipe (above), did not train at all in this one (AbsRel 0.368).
+steps in an earlier recipe (above), did not train at all in this one (AbsRel 0.368). Nor did the
+full-size decoder (`half_res_decoder=False`: sharper depth edges, 20 % more time a step) help
+the edges: 0.092, δ1 0.907, three-video 0.082 (training seed 0). The strongest refinement, two
+steps on every pixel, which gave 0.082 on training seed 0, gave 0.094, δ1 0.903, three-video
+0.083 on seed 1 (the recipe's one stride-2 step: 0.096, 0.904, 0.084): averaged over the two
+seeds 0.088 against the recipe's 0.092, for about 40 % more time a step.
 
 **Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
 than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one
