@@ -107,7 +107,7 @@ Seed noise: the recipe from training seed 1 (probe, one thread, 2026-12-22) gave
 time for DepthNet / PoseNet) 0.086 / 0.108, δ1 0.909 / 0.899, three-video 0.078 / 0.091 on seeds
 0 / 1; a wider disparity range (α·sigmoid + 0.01 with α 20 / 40, not 10, started at depth 0.2, a
 patched ``disp_to_depth``: the car's pixels within 4 m sat on the floor of 0.0999 units, 3.4 m at
-the learned 34 m per unit) 0.092 / 0.089, δ1 0.900 / 0.906 (seed 0); ``--offset 2`` 0.368; the
+the 34 m per unit the stacked probe learned) 0.092 / 0.089, δ1 0.900 / 0.906 (seed 0); ``--offset 2`` 0.368; the
 full-size decoder (``--no-half-res-decoder``) 0.092, δ1 0.907, three-video 0.082 (seed 0). Two
 refinement steps at stride 1 (0.082 on seed 0) gave 0.094, δ1 0.903, three-video 0.083 on seed 1.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the

@@ -710,21 +710,23 @@ the one-step stride-2 form, which costs least: the benchmark figures printed abo
 **A second seed, and where δ1 is lost now.** One training seed says little at this scale of
 difference. The recipe trained from seed 1 (a probe, one thread, 2026-12-22) gave seed 1000's
 AbsRel 0.096, δ1 0.904, the three-video mean 0.084 (δ1 0.917), against 0.088, 0.914 and 0.074
-from seed 0: the seed moves the result by about as much as the refinement did. Of seed 1000's
+from seed 0: the seed moved seed 1000's AbsRel by twice the refinement's gain on seed 0
+(0.092 → 0.088). Of seed 1000's
 valid pixels (the KITTI crop) that seed-1 network got 9.6 % more than 25 % wrong: 4.9 points on
-the car and 4.7 on static surfaces, 3.6 of those 10 to 40 m away, half of them within two pixels
-of a depth edge, and almost all in the image's middle rows around the corridor's far end, where
+the car and 4.7 on static surfaces, 3.6 of those 10 to 40 m away; half of the static ones lie within two
+pixels of a depth edge, and almost all in the image's middle rows around the corridor's far end, where
 the camera's own motion moves a point least (its focus of expansion). δ1 ≥ 0.93 allows 7 %: with
-the car as it is, the static failures would have to halve. Two changes that did not get there
-(probes, one thread, 2026-12-22): the car's pixels within 4 m sit on the sigmoid's floor (the
-network's unit came out at 34 m, so its 0.0999 is 3.4 m), but a wider range, disparity
+the car as it is, the static failures would have to fall to less than half. Two changes that did not get there
+(probes, one thread, 2026-12-22): the car's pixels within 4 m sit on the sigmoid's floor (in
+the stacked-frames probe below the unit came out at 34 m, so the floor of 0.0999 units is 3.4 m), but a wider range, disparity
 $\\alpha\\,\\sigma + 0.01$ with $\\alpha$ = 20 or 40 instead of 10 and the same start at depth
 0.2, gave 0.092 and 0.089, δ1 0.900 and 0.906 (training seed 0), the static failures up, not
 down; and running each network once a step on all its inputs stacked (`TrainConfig(stack_frames=True)`,
 `train --stack-frames`; on one batch DepthNet's three calls and PoseNet's four took 16 % and
 24 % less time as one call each) gave 0.086 and 0.108 on training seeds 0 and 1, three-video
-means 0.078 and 0.091: BatchNorm's statistics over three frames of one snippet, or over a pair
-and its reverse, cost more than the time saves, so the recipe keeps the release's separate calls.
+means 0.078 and 0.091. We have not traced why (BatchNorm then normalises over three frames of
+one snippet, or over a pair and its reverse); the loss outweighs the time saved, so the recipe
+keeps the release's separate calls.
 Sources two frames away (`offset=2`: twice the baseline for the far surfaces), worse at 1000
 steps in an earlier recipe (above), did not train at all in this one (AbsRel 0.368). Nor did the
 full-size decoder (`half_res_decoder=False`: sharper depth edges, 20 % more time a step) help
