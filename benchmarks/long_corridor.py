@@ -110,6 +110,21 @@ patched ``disp_to_depth``: the car's pixels within 4 m sat on the floor of 0.099
 the 34 m per unit the stacked probe learned) 0.092 / 0.089, δ1 0.900 / 0.906 (seed 0); ``--offset 2`` 0.368; the
 full-size decoder (``--no-half-res-decoder``) 0.092, δ1 0.907, three-video 0.082 (seed 0). Two
 refinement steps at stride 1 (0.082 on seed 0) gave 0.094, δ1 0.903, three-video 0.083 on seed 1.
+Scored every 200 steps (the weight average of each checkpoint; one thread, 2026-12-22, training
+seed 0) the recipe gave seed 1000 0.096, 0.091, 0.092, 0.084, 0.085 (δ1 0.920, 0.915, 0.914, 0.918,
+0.914) at 1200 … 2000 steps: the averaged network still moves by ~0.005 between snapshots; on
+one machine a run repeats exactly (the learning-rate probe below matched it to the last digit at
+1200 and 1400 steps, before its drop). Against it (0.085, δ1 0.914, three-video 0.075 at 2000), not better: smoothness
+weight β 0.05 / 0.2 / 0.4 0.089 / 0.081 / 0.098, δ1 0.904 / 0.914 / 0.907 (β 0.2 on training seed
+1: 0.104, δ1 0.909, three-video 0.086, against the recipe's 0.096, 0.904, 0.084); geometry weight
+γ 1.0 0.117, δ1 0.897; Monodepth2's per-pixel minimum over the sources (patched) 0.091, δ1
+0.908; one PoseNet pass per pair, the reverse pose its inverse (patched) 0.091, δ1 0.907; sources
+two frames away on every second step from step 1000 / 300 (patched) 0.093 / 0.091, δ1 0.919 /
+0.915 (the static pixels failing δ1 3.1 % / 3.6 % against 3.7 %, the car's up; the second had
+0.088, δ1 0.931 at 1600 steps and lost it by 1800); ``--ema 0.997`` 0.085, δ1 0.916 (its warm-up
+keeps it near 0.99 for most of the run); both learning rates ×0.2 from step 1500 (patched) 0.087,
+δ1 0.914. Nor faster: channels-last convolutions (two threads, one batch: 331 ms a step against
+317) or ``torch.compile`` of the loss (its first step unfinished after 12 minutes of compiling).
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
