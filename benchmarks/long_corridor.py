@@ -114,12 +114,12 @@ Scored every 200 steps (the weight average of each checkpoint; one thread, 2026-
 seed 0) the recipe gave seed 1000 0.096, 0.091, 0.092, 0.084, 0.085 (δ1 0.920, 0.915, 0.914, 0.918,
 0.914) at 1200 … 2000 steps: the averaged network still moves by ~0.005 between snapshots; on
 one machine a run repeats exactly (the learning-rate probe below matched it to the last digit at
-1200 and 1400 steps, before its drop). Against it (0.085, δ1 0.914, three-video 0.075 at 2000), not better: smoothness
-weight β 0.05 / 0.2 / 0.4 0.089 / 0.081 / 0.098, δ1 0.904 / 0.914 / 0.907 (β 0.2 on training seed
-1: 0.104, δ1 0.909, three-video 0.086, against the recipe's 0.096, 0.904, 0.084); geometry weight
+1200 and 1400 steps, before its drop). Against it (0.085, δ1 0.914, three-video 0.075 at 2000), none held up: smoothness
+weight β 0.05 / 0.2 / 0.4 0.089 / 0.081 / 0.098, δ1 0.904 / 0.914 / 0.907 (β 0.2, better here, on training
+seed 1: 0.104, δ1 0.909, three-video 0.086, against the recipe's 0.096, 0.904, 0.084); geometry weight
 γ 1.0 0.117, δ1 0.897; Monodepth2's per-pixel minimum over the sources (patched) 0.091, δ1
 0.908; one PoseNet pass per pair, the reverse pose its inverse (patched) 0.091, δ1 0.907; sources
-two frames away on every second step from step 1000 / 300 (patched) 0.093 / 0.091, δ1 0.919 /
+two frames away on every second step from step 1000 / 300 (patched) 0.093 / 0.091 (worse), δ1 0.919 /
 0.915 (the static pixels failing δ1 3.1 % / 3.6 % against 3.7 %, the car's up; the second had
 0.088, δ1 0.931 at 1600 steps and lost it by 1800); ``--ema 0.997`` 0.085, δ1 0.916 (its warm-up
 keeps it near 0.99 for most of the run); both learning rates ×0.2 from step 1500 (patched) 0.087,

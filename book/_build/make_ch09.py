@@ -740,16 +740,17 @@ average saved with each checkpoint; probes, one thread, 2026-12-22, training see
 gave seed 1000 an AbsRel of 0.096, 0.091, 0.092, 0.084 and 0.085 from 1200 to 2000 steps, δ1
 0.920, 0.915, 0.914, 0.918 and 0.914: even averaged, the network moves by about 0.005 from one
 snapshot to the next, as much as most changes we try, and δ1 was highest at 1200 steps. Against
-that run (0.085, δ1 0.914, three-video mean 0.075 at 2000 steps) none of these was better:
+that run (0.085, δ1 0.914, three-video mean 0.075 at 2000 steps) none of these held up:
 the smoothness weight $\\beta$ halved, doubled or quadrupled (0.089, 0.081, 0.098; δ1 0.904,
-0.914, 0.907; the doubled one on training seed 1 gave 0.104 against that seed's 0.096); the
+0.914, 0.907; the doubled one, better on this seed, gave 0.104 on training seed 1 against that
+seed's 0.096); the
 geometry weight $\\gamma$ doubled (0.117); Monodepth2's per-pixel minimum over the two sources
 (0.091, δ1 0.908); one PoseNet pass per pair with the reverse pose its inverse, half of PoseNet's
 calls (0.091, δ1 0.907); sources two frames away on every second step,
-from step 1000 or from step 300, for more parallax at the far end (0.093 and 0.091, δ1 0.919 and
-0.915: the static pixels failing δ1 fell from 3.7 % to 3.1 % and 3.6 %, but the car's rose; the
-second run reached 0.088 and δ1 **0.931** at 1600 steps and lost it by 1800, which is the
-snapshot noise again); a slower weight average (0.997: 0.085, δ1 0.916, the same; its warm-up
+from step 1000 or from step 300, for more parallax at the far end (AbsRel worse, 0.093 and 0.091;
+δ1 0.919 and 0.915: the static pixels failing δ1 fell from 3.7 % to 3.1 % and 3.6 %, but the car's rose; the
+second run reached 0.088 and δ1 **0.931** at 1600 steps and lost it by 1800, a swing
+of the snapshots' size); a slower weight average (0.997: 0.085, δ1 0.916, the same; its warm-up
 keeps the decay near 0.99 for most of the run); and both learning rates cut to a fifth at step
 1500 (0.087, δ1 0.914). Two ways to make a step cheaper did not either: channels-last
 convolutions (331 ms a step on two threads against 317) and `torch.compile` of the loss, whose
