@@ -102,10 +102,9 @@ fitness 0.641, three-video means 0.075 / 0.929, 200-frame means 0.065 / 0.955: t
 between days by about 0.0015 in AbsRel and 0.007 in δ1 (each day's machine differs; not traced further).
 Seed noise: the recipe from training seed 1 (probe, one thread, 2026-12-22) gave seed 1000 0.096,
 δ1 0.904, three-video mean 0.084 (seed 0: 0.088, 0.914, 0.074). Not better (probes, one thread,
-2026-12-22): one call of each network a step on its inputs stacked (``--stack-frames``,
-``TrainConfig.stack_frames``; BatchNorm statistics over the stack; on one batch 16 % / 24 % less
-time for DepthNet / PoseNet) 0.086 / 0.108, δ1 0.909 / 0.899, three-video 0.078 / 0.091 on seeds
-0 / 1; a wider disparity range (α·sigmoid + 0.01 with α 20 / 40, not 10, started at depth 0.2, a
+2026-12-22): one call of each network a step on its inputs stacked with BatchNorm statistics
+over the stack (the first version of ``--stack-frames``; on one batch 16 % / 24 % less time for
+DepthNet / PoseNet) 0.086 / 0.108, δ1 0.909 / 0.899, three-video 0.078 / 0.091 on seeds 0 / 1; a wider disparity range (α·sigmoid + 0.01 with α 20 / 40, not 10, started at depth 0.2, a
 patched ``disp_to_depth``: the car's pixels within 4 m sat on the floor of 0.0999 units, 3.4 m at
 the 34 m per unit the stacked probe learned) 0.092 / 0.089, δ1 0.900 / 0.906 (seed 0); ``--offset 2`` 0.368; the
 full-size decoder (``--no-half-res-decoder``) 0.092, δ1 0.907, three-video 0.082 (seed 0). Two
@@ -125,6 +124,22 @@ two frames away on every second step from step 1000 / 300 (patched) 0.093 / 0.09
 keeps it near 0.99 for most of the run); both learning rates ×0.2 from step 1500 (patched) 0.087,
 δ1 0.914. Nor faster: channels-last convolutions (two threads, one batch: 331 ms a step against
 317) or ``torch.compile`` of the loss (its first step unfinished after 12 minutes of compiling).
+An eighth, the same computation in less time (since 2026-12-22): the frames stacked
+(``--stack-frames``, ``TrainConfig.stack_frames``) with BatchNorm statistics still per frame
+(``models.FrameBatchNorm2d``: the separate calls' outputs, gradients and running statistics up
+to float rounding), each scale's loss pairs stacked (``objective.stacked_pairs``) and the four
+refinements in one call. Two threads, one batch a step, medians of 30 interleaved steps: 376 ms
+before, 348 with the loss and refinement stacked, 313 with the networks too (0.82x); both
+networks' forward and backward 222 → 188 ms. The benchmark run (two threads, training seed 0,
+2026-12-22) gave seed 1000 0.0843, δ1 0.916, scale std 0.038, fitness 0.646, three-video means
+0.075 / 0.929, 200-frame means 0.067 / 0.952 in 10.9 minutes at 3.08 steps/s (the previous
+code's run above: 0.0855, 0.918, 12.1 minutes at 2.77 steps/s on a machine whose step took 317 ms,
+not today's 376). Not better (probes, one thread, 2026-12-22, training seeds
+0 / 1): geometry weight γ 0.25 0.164 / 0.165, δ1 0.842 / 0.835 (γ 1.0 was 0.117: 0.5 sits between
+two worse ones); smoothness on the normalised disparity instead of depth (Monodepth2's; patched)
+stopped at 1200 steps with the static failures at 5.2 % against 3.3 % (0.097, δ1 0.904; seed 1
+0.112, 0.907, the recipe's 0.111, 0.903); averaging the weight averages of the checkpoints from
+1200 to 2000 steps 0.088 / 0.100, δ1 0.919 / 0.909 against the last one's 0.085 / 0.096, 0.914 / 0.904.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
@@ -161,7 +176,7 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, num_scales=3, pose_cycle=0.5,
               ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
               half_res_decoder=True, antialias=False, pose_refine=1,
-              pose_refine_stride=2, stack_frames=False)
+              pose_refine_stride=2, stack_frames=True)
 
 
 def recipe_config(**changes):
@@ -281,7 +296,8 @@ def main(argv=None) -> None:
     ap.add_argument("--pose-refine-stride", type=int, default=RECIPE["pose_refine_stride"],
                     help="the refinement fits every S-th pixel along each axis (TrainConfig.pose_refine_stride)")
     ap.add_argument("--stack-frames", action=argparse.BooleanOptionalAction, default=RECIPE["stack_frames"],
-                    help="one call of each network a step on the frames stacked (TrainConfig.stack_frames; not the release)")
+                    help="one call of each network a step on the frames stacked, BatchNorm per frame (TrainConfig.stack_frames; "
+                         "the separate calls' computation, faster; --no-stack-frames: the release's separate calls)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(**{**{k: getattr(args, k) for k in RECIPE}, "pose_lr": args.pose_lr or None})

@@ -151,6 +151,17 @@ def pair_terms(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Te
     data.rectify): target pixels without content, or whose projection lands on none in the
     source, leave the valid mask. Returns :class:`PairTerms`.
     """
+    return stacked_pairs(img_tgt, img_src, depth_tgt, depth_src, T_src_tgt, K, cfg, 1, content_tgt, content_src)[0]
+
+
+def stacked_pairs(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Tensor,
+                  depth_src: torch.Tensor, T_src_tgt: torch.Tensor, K: torch.Tensor, cfg: LossConfig,
+                  groups: int, content_tgt: "torch.Tensor | None" = None,
+                  content_src: "torch.Tensor | None" = None) -> list[PairTerms]:
+    """:func:`pair_terms` of ``groups`` directed pairs stacked along the batch (arguments as
+    pair_terms', of batch G·B, rows g·B … (g+1)·B − 1 pair g): one warp, mask and photometric
+    map for all of them in fewer, larger operations, then each pair's masked means and maps
+    (G :class:`PairTerms` of batch B, what G separate calls give up to float rounding)."""
     validate.tensor("img_tgt", img_tgt, ("B", "C", "H", "W"))
     validate.tensor("img_src", img_src, tuple(img_tgt.shape))
     validate.same_kind("img_tgt", img_tgt, img_src=img_src)
@@ -166,9 +177,13 @@ def pair_terms(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Te
     self_mask = masks.self_discovered_mask(diff_depth) if cfg.use_self_mask else torch.ones_like(diff_depth)
     if cfg.use_self_mask:
         photo_map = photo_map * self_mask
-    photo = losses.masked_mean(photo_map, mask, cfg.min_count)
-    geometry_term = losses.masked_mean(diff_depth, mask, cfg.min_count)
-    return PairTerms(photo, geometry_term, photo_map, mask, diff_depth, self_mask, w, a_mask)
+    photo = losses.grouped_masked_mean(photo_map, mask, groups, cfg.min_count)
+    geometry_term = losses.grouped_masked_mean(diff_depth, mask, groups, cfg.min_count)
+    parts = [photo_map, mask, diff_depth, self_mask, w.img, w.valid, w.depth_computed, w.depth_sampled,
+             w.uv_src, a_mask]
+    split = [[None] * groups if t is None else t.chunk(groups) for t in parts]
+    return [PairTerms(photo[g], geometry_term[g], *(t[g] for t in split[:4]), WarpResult(*(t[g] for t in split[4:9])),
+                      split[9][g]) for g in range(groups)]
 
 
 def _with_content(w: WarpResult, content_tgt, content_src, cfg: LossConfig) -> torch.Tensor:
@@ -230,7 +245,9 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
         content_src: optional, per source (B,1,H,W) 1 where it holds picture content (see
             :func:`pair_terms`; a weakly rectified source's black border is 0).
     Smoothness uses the full-size depth of the target and of every source. The pose cycle
-    (:func:`pose_cycle`) is summed over the sources, as photo and geometry are.
+    (:func:`pose_cycle`) is summed over the sources, as photo and geometry are. Each scale's
+    pairs are computed as two stacks of S·B rows (every target ← source, every source ← target,
+    :func:`stacked_pairs`): the per-pair calls' values, in fewer, larger operations.
     """
     n_src = len(imgs_src)
     for name, seq in (("depths_src", depths_src), ("T_src_tgt", T_src_tgt), ("T_tgt_src", T_tgt_src)):
@@ -240,24 +257,26 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
         raise ValueError("imgs_src: expected at least one source image, got none")
     if content_src is not None and len(content_src) != n_src:
         raise ValueError(f"content_src: expected one entry per source image ({n_src}), got {len(content_src)}")
-    content = [None] * n_src if content_src is None else list(content_src)
-    size = tuple(img_tgt.shape[-2:])
-    n, up = cfg.num_scales, not cfg.pyramid
+    size, (n, up), B = tuple(img_tgt.shape[-2:]), (cfg.num_scales, not cfg.pyramid), img_tgt.shape[0]
     d_tgt = _scales("depth_tgt", depth_tgt, size, n, up)
-    photo = geometry_term = torch.zeros((), device=img_tgt.device, dtype=img_tgt.dtype)
-    pairs = []
-    for i, img_src in enumerate(imgs_src):
-        d_src = _scales(f"depths_src[{i}]", depths_src[i], size, n, up)
-        for dt, ds in zip(d_tgt, d_src):
-            if dt.shape != ds.shape:
-                raise ValueError(f"depths_src[{i}]: expected the target's scale shapes, got {tuple(ds.shape)} "
+    d_src = [_scales(f"depths_src[{i}]", d, size, n, up) for i, d in enumerate(depths_src)]
+    srcs, content = _stacked_sources(img_tgt, imgs_src, content_src)
+    fwd_T, bwd_T = (torch.cat([_pose(f"{name}[{i}]", T, B) for i, T in enumerate(seq)])
+                    for name, seq in (("T_src_tgt", T_src_tgt), ("T_tgt_src", T_tgt_src)))
+    per_scale = []
+    for s, dt in enumerate(d_tgt):
+        ds = [d[s] for d in d_src]
+        for i, d in enumerate(ds):
+            if d.shape != dt.shape:
+                raise ValueError(f"depths_src[{i}]: expected the target's scale shapes, got {tuple(d.shape)} "
                                  f"against {tuple(dt.shape)}")
-            it, is_, Ks, cs = at_size(tuple(dt.shape[-2:]), img_tgt, img_src, K, content[i], cfg.profile)
-            fwd = pair_terms(it, is_, dt, ds, T_src_tgt[i], Ks, cfg, content_src=cs)
-            bwd = pair_terms(is_, it, ds, dt, T_tgt_src[i], Ks, cfg, content_tgt=cs)
-            photo = photo + (fwd.photo + bwd.photo)
-            geometry_term = geometry_term + (fwd.geometry + bwd.geometry)
-            pairs += [fwd, bwd]
+        it, is_, Ks, cs = at_size(tuple(dt.shape[-2:]), img_tgt, srcs, K, content, cfg.profile)
+        its, dts, ds, Ks = torch.cat([it] * n_src), torch.cat([dt] * n_src), torch.cat(ds), _repeat_K(Ks, B, n_src)
+        per_scale.append((stacked_pairs(its, is_, dts, ds, fwd_T, Ks, cfg, n_src, content_src=cs),
+                          stacked_pairs(is_, its, ds, dts, bwd_T, Ks, cfg, n_src, content_tgt=cs)))
+    pairs = [p for i in range(n_src) for fwd, bwd in per_scale for p in (fwd[i], bwd[i])]
+    photo = torch.stack([p.photo for p in pairs]).sum()
+    geometry_term = torch.stack([p.geometry for p in pairs]).sum()
     smooth = losses.smoothness_loss(_scales("depth_tgt", depth_tgt, size, 1)[0], img_tgt)
     for i, img_src in enumerate(imgs_src):
         smooth = smooth + losses.smoothness_loss(_scales(f"depths_src[{i}]", depths_src[i], size, 1)[0], img_src)
@@ -266,3 +285,28 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     if cfg.w_pose_cycle:
         total = total + cfg.w_pose_cycle * cycle
     return LossTerms(total, photo, geometry_term, smooth, cycle, tuple(pairs))
+
+
+def _stacked_sources(img_tgt, imgs_src, content_src) -> tuple:
+    """The sources (S·B,3,H,W) stacked in order, each checked to have the target's shape, and
+    their content masks (S·B,1,H,W) stacked, or None."""
+    for i, src in enumerate(imgs_src):
+        validate.tensor(f"imgs_src[{i}]", src, tuple(img_tgt.shape))
+    if content_src is None:
+        return torch.cat(list(imgs_src)), None
+    if any(c is None for c in content_src):
+        raise ValueError("content_src: expected a (B,1,H,W) mask for every source image, or None for all, "
+                         f"got {[None if c is None else tuple(c.shape) for c in content_src]}")
+    return torch.cat(list(imgs_src)), torch.cat(list(content_src))
+
+
+def _pose(name: str, T: torch.Tensor, batch: int) -> torch.Tensor:
+    """A pose (B,6)/(B,3,4)/(B,4,4) as (B,4,4), its batch checked against the images'."""
+    T = geometry.as_matrix(T, name)
+    validate.same_size(name, T.shape[0], batch, "batch size", "img_tgt")
+    return T
+
+
+def _repeat_K(K: torch.Tensor, batch: int, times: int) -> torch.Tensor:
+    """K (3,3) as it is (shared), or (B,3,3) repeated for ``times`` stacked pairs: (times·B,3,3)."""
+    return K if K.dim() == 2 else geometry.intrinsics(K, batch).repeat(times, 1, 1)

@@ -164,14 +164,18 @@ def refine_snippet_poses(img_tgt: torch.Tensor, imgs_src: list, depth_tgt, depth
     the view it warps from: per source, ``T_src_tgt`` with ``depth_tgt`` and ``T_tgt_src`` with
     that source's depth. Depths are (B,1,H,W) or lists over scales (index 0 full size); poses
     (B,6)/(B,4,4). Returns (refined T_src_tgt list, refined T_tgt_src list) as ``D @ T``
-    (B,4,4), differentiable in T; ``stride`` as :func:`refine_pose`'s. A weakly rectified source's black border is not masked out
-    here (the Cauchy weights make its large residuals count little)."""
+    (B,4,4), differentiable in T; ``stride`` as :func:`refine_pose`'s. The 2S pairs are refined in
+    one call, stacked along the batch (each element's steps are its own: the same corrections
+    as one call per pair, in fewer, larger operations). A weakly rectified source's black border
+    is not masked out here (the Cauchy weights make its large residuals count little)."""
     def full(d):
         return d if isinstance(d, torch.Tensor) else d[0]
 
-    fwd, bwd = [], []
-    for src, d_src, P, P_inv in zip(imgs_src, depths_src, poses, poses_inv):
-        P, P_inv = geometry.as_matrix(P, "T_src_tgt"), geometry.as_matrix(P_inv, "T_tgt_src")
-        fwd.append(refine_pose(img_tgt, src, full(depth_tgt), P, K, iters, profile=profile, stride=stride) @ P)
-        bwd.append(refine_pose(src, img_tgt, full(d_src), P_inv, K, iters, profile=profile, stride=stride) @ P_inv)
-    return fwd, bwd
+    S, B = len(imgs_src), img_tgt.shape[0]
+    T = torch.cat([geometry.as_matrix(P, "T_src_tgt") for P in poses] +
+                  [geometry.as_matrix(P, "T_tgt_src") for P in poses_inv])
+    D = refine_pose(torch.cat([img_tgt] * S + list(imgs_src)), torch.cat(list(imgs_src) + [img_tgt] * S),
+                    torch.cat([full(depth_tgt)] * S + [full(d) for d in depths_src]), T,
+                    geometry.intrinsics(K, B).repeat(2 * S, 1, 1), iters, profile=profile, stride=stride)
+    refined = list((D @ T).split(B))
+    return refined[:S], refined[S:]

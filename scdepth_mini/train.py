@@ -32,7 +32,7 @@ from scdepth_mini.inference import predict_depths
 from scdepth_mini.objective import LossConfig, snippet_loss
 from scdepth_mini.pose_refine import refine_snippet_poses
 from scdepth_mini.metrics import depth_errors
-from scdepth_mini.models import DepthNet, PoseNet, depth_to_logit
+from scdepth_mini.models import DepthNet, PoseNet, depth_to_logit, frames_apart
 
 CHECKPOINT_VERSION = 1
 # where the warps' poses come from: PoseNet, or (a diagnostic, "what if ego-motion were perfect")
@@ -77,7 +77,7 @@ class TrainConfig:
     pose_refine: int = 0             # NOT the release: Gauss-Newton steps on each PoseNet pose before the loss (0: off)
     pose_refine_start: int = 300     # the first step that refines (DepthNet's depth roughly right by then)
     pose_refine_stride: int = 1      # the refinement fits every s-th pixel along each axis (about s² times cheaper)
-    stack_frames: bool = False       # NOT the release: one call of each network a step, inputs stacked (book ch. 9)
+    stack_frames: bool = False       # one call of each network a step, inputs stacked, BatchNorm per frame (faster)
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
     workers: int = 0                 # processes reading and augmenting snippets ahead (0: this one; same results)
@@ -185,11 +185,13 @@ class SnippetModel(torch.nn.Module):
     forward(img_tgt (B,3,H,W), imgs_src list of S (B,3,H,W), normalised) → (depth_tgt,
     depths_src, poses, poses_inv): DepthNet on every frame, PoseNet both ways per source
     (poses T_src_tgt (B,6), poses_inv T_tgt_src), each call separate as in the release
-    (BatchNorm statistics per frame). ``stack_frames`` (NOT the release): one DepthNet call on
-    the 1+S frames stacked (batch (1+S)·B) and one PoseNet call on the 2S pairs stacked (batch
-    2S·B): the same outputs in eval mode, BatchNorm statistics over the stack in training, and
-    fewer, larger convolutions (faster on a CPU). With ``pose_net=None`` (``pose_source="gt"``)
-    poses and poses_inv are None.
+    (BatchNorm statistics per frame). ``stack_frames`` (NOT the release's code, the same
+    computation): one DepthNet call on the 1+S frames stacked (batch (1+S)·B) and one PoseNet call
+    on the 2S pairs stacked (batch 2S·B), the BatchNorm layers normalising each frame's slice with
+    its own statistics (:func:`~scdepth_mini.models.frames_apart`): the separate calls' outputs,
+    gradients and running statistics up to float rounding, from fewer, larger convolutions
+    (about 16 % less network time a corridor-recipe step on two CPU threads). With
+    ``pose_net=None`` (``pose_source="gt"``) poses and poses_inv are None.
     """
 
     def __init__(self, depth_net: DepthNet, pose_net: "PoseNet | None", stack_frames: bool = False):
@@ -211,7 +213,8 @@ class SnippetModel(torch.nn.Module):
     def _stacked(self, img_tgt, imgs_src):
         """forward's outputs from one call of each network on the frames / pairs stacked."""
         B, S = img_tgt.shape[0], len(imgs_src)
-        out = self.depth_net(torch.cat([img_tgt, *imgs_src]))
+        with frames_apart(self.depth_net, 1 + S):
+            out = self.depth_net(torch.cat([img_tgt, *imgs_src]))
         if isinstance(out, list):  # scales, each ((1+S)·B,1,h,w) → per frame, its list of scales
             per_scale = [d.split(B) for d in out]
             frames = [[scale[k] for scale in per_scale] for k in range(1 + S)]
@@ -219,7 +222,8 @@ class SnippetModel(torch.nn.Module):
             frames = list(out.split(B))
         if self.pose_net is None:
             return frames[0], frames[1:], None, None
-        pairs = self.pose_net(torch.cat([img_tgt] * S + imgs_src), torch.cat(imgs_src + [img_tgt] * S)).split(B)
+        with frames_apart(self.pose_net, 2 * S):
+            pairs = self.pose_net(torch.cat([img_tgt] * S + imgs_src), torch.cat(imgs_src + [img_tgt] * S)).split(B)
         return frames[0], frames[1:], list(pairs[:S]), list(pairs[S:])
 
 

@@ -97,10 +97,11 @@ def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_
         long_corridor.recipe_config(**seen))
     long_corridor.main(["--pose-refine", "0"])
     assert "poses refined" not in long_corridor.setting(long_corridor.recipe_config(**seen))
-    assert "frames stacked" not in long_corridor.setting(long_corridor.recipe_config(**seen))
-    long_corridor.main(["--stack-frames"])
     assert long_corridor.recipe_config(**seen).stack_frames is True
     assert "frames stacked" in long_corridor.setting(long_corridor.recipe_config(**seen))
+    long_corridor.main(["--no-stack-frames"])
+    assert long_corridor.recipe_config(**seen).stack_frames is False
+    assert "frames stacked" not in long_corridor.setting(long_corridor.recipe_config(**seen))
 
 
 def test_bound_runs_train_the_benchmark_recipe_and_return_its_averaged_networks():

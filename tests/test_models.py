@@ -1,11 +1,13 @@
 """models/: encoder layout and torchvision loading, DepthNet, PoseNet, counts, gradients."""
+import copy
+
 import pytest
 import torch
 from torch.nn import functional as F
 
 from scdepth_mini.models import (
-    DepthNet, DispDecoder, PoseNet, ResNetEncoder, count_parameters, depth_to_logit, disp_to_depth,
-    load_torchvision_state_dict,
+    DepthNet, DispDecoder, FrameBatchNorm2d, PoseNet, ResNetEncoder, count_parameters, depth_to_logit,
+    disp_to_depth, frames_apart, load_torchvision_state_dict,
 )
 
 MIN_DEPTH, MAX_DEPTH = 1 / 10.01, 100.0
@@ -107,6 +109,45 @@ def test_encoder_init_is_torchvision_like():
     # kaiming normal, fan_out, ReLU gain: std = sqrt(2 / (cout·k·k))
     std = float(enc.layer4[1].conv2.weight.detach().std())
     assert abs(std - (2 / (512 * 9)) ** 0.5) < 0.05 * std
+
+
+def test_frame_batchnorm_normalises_each_slice_as_its_own_call():
+    """Under frames_apart(net, 3) a training-mode BatchNorm on a (3·B,C,H,W) stack equals three
+    nn.BatchNorm2d calls on the slices, in order (outputs, running mean / var updated with the
+    momentum once per slice, num_batches_tracked 3); outside the block it is one plain call."""
+    torch.manual_seed(0)
+    bn, ref = FrameBatchNorm2d(4), torch.nn.BatchNorm2d(4)
+    x = torch.randn(6, 4, 5, 7) * torch.tensor([1.0, 3.0, 0.5, 2.0]).reshape(1, 4, 1, 1) + 1
+    with frames_apart(bn, 3):
+        y = bn(x)
+    want = torch.cat([ref(x[k:k + 2]) for k in (0, 2, 4)])
+    torch.testing.assert_close(y, want)
+    for a, b in zip(bn.buffers(), ref.buffers()):
+        torch.testing.assert_close(a, b)
+    assert int(bn.num_batches_tracked) == 3 and bn.frames == 1
+    plain = copy.deepcopy(bn)
+    torch.testing.assert_close(plain(x), F.batch_norm(x, None, None, bn.weight, bn.bias, True))
+    bn.eval()
+    with frames_apart(bn, 3):  # eval mode: running statistics, per image already
+        torch.testing.assert_close(bn(x), ref.eval()(x))
+
+
+def test_frames_apart_restores_and_refuses_bad_input():
+    """The encoders' BatchNorm layers are FrameBatchNorm2d (torchvision keys unchanged); the
+    block resets them even when the forward raises; a batch that is not k equal slices and a
+    frames value that is not an int ≥ 1 are clear errors."""
+    enc = ResNetEncoder("tiny").train()
+    layers = [m for m in enc.modules() if isinstance(m, torch.nn.BatchNorm2d)]
+    assert layers and all(isinstance(m, FrameBatchNorm2d) for m in layers)
+    with pytest.raises(ValueError, match=r"x: expected a batch of 3 equal slices \(frames_apart\), got 4 rows"):
+        with frames_apart(enc, 3):
+            assert all(m.frames == 3 for m in layers)
+            enc(torch.randn(4, 3, 64, 64))
+    assert all(m.frames == 1 for m in layers)
+    for bad in (0, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="frames: expected an int ≥ 1, got"):
+            with frames_apart(enc, bad):
+                pass
 
 
 # --- loading torchvision weights -------------------------------------------------------

@@ -276,6 +276,42 @@ class TestContentMasks:
         with pytest.raises(ValueError, match="content_src: expected one entry per source image"):
             snippet_loss(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]], poses[:2], poses[2:], K,
                          cfg, content[:1])
+        with pytest.raises(ValueError, match=r"content_src: expected a \(B,1,H,W\) mask for every source image, "
+                                              r"or None for all, got \[None, \(1, 1, 16, 24\)\]"):
+            snippet_loss(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]], poses[:2], poses[2:], K,
+                         cfg, [None, content[1]])
+
+
+def test_stacked_pairs_are_the_separate_pairs():
+    """snippet_loss computes each scale's directed pairs stacked along the batch (stacked_pairs);
+    every pair it returns (two sources, a two-level pyramid, batch 2, per-image K, the auto- and
+    self-masks on) is pair_terms of that pair alone: scalars, maps and warp, in the release's
+    order; a source or pose of another batch size is a clear error naming it."""
+    imgs, depths, poses, K = snippet(h=16, w=24)
+    coarse = [F.avg_pool2d(d, 2) for d in depths]
+    cfg = LossConfig(num_scales=2, pyramid=True, min_valid=0)
+    t = library(imgs, [[d, c] for d, c in zip(depths, coarse)], poses, K, cfg)
+    half = [F.avg_pool2d(i, 2) for i in imgs]
+    K_half = K.clone()
+    K_half[:, :2, :2] /= 2
+    K_half[:, :2, 2] = (K[:, :2, 2] + 0.5) / 2 - 0.5
+    want = []
+    for i, s in ((0, 0), (2, 1)):  # source frame, its pose index; per source: scale 0 then 1, fwd then bwd
+        for im, d, Ks in ((imgs, depths, K), (half, coarse, K_half)):
+            want += [pair_terms(im[1], im[i], d[1], d[i], poses[s], Ks, cfg),
+                     pair_terms(im[i], im[1], d[i], d[1], poses[s + 2], Ks, cfg)]
+    assert len(t.pairs) == len(want) == 8
+    for got, ref in zip(t.pairs, want):
+        for name in ("photo", "geometry", "photo_map", "mask", "diff_depth", "self_mask", "auto_mask"):
+            torch.testing.assert_close(getattr(got, name), getattr(ref, name), rtol=1e-5, atol=1e-6, msg=name)
+        for name in ("img", "valid", "depth_computed", "depth_sampled", "uv_src"):
+            torch.testing.assert_close(getattr(got.warp, name), getattr(ref.warp, name), rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(t.photo, sum(p.photo for p in want))
+    with pytest.raises(ValueError, match=r"imgs_src\[1\]: expected shape \(2,3,16,24\)"):
+        snippet_loss(imgs[1], [imgs[0], imgs[2][:1]], depths[1], [depths[0], depths[2]], poses[:2], poses[2:], K)
+    with pytest.raises(ValueError, match=r"T_tgt_src\[0\]: expected batch size 2 \(as img_tgt\), got 1"):
+        snippet_loss(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]], poses[:2],
+                     [poses[2][:1], poses[3]], K)
 
 
 def test_table2_variants_are_the_papers_rows():

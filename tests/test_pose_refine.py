@@ -123,6 +123,32 @@ def test_snippet_refinement_keeps_the_gradient_to_posenet(pair):
     assert fwd[0].shape == (1, 4, 4) and bwd[0].shape == (1, 4, 4)
 
 
+def test_snippet_refinement_in_one_call_equals_one_call_per_pair():
+    """refine_snippet_poses refines its 2S pairs stacked in one refine_pose call; each batch
+    element's steps are its own, so the result is refine_pose's per pair (two sources, batch 2,
+    poses given as vectors, two steps at stride 2: some pairs take both steps, some stop)."""
+    seq = render_sequence("corridor", 5, 48, 160, seed=3, num_moving=0)
+    st = sequence_tensors(seq)
+    img, depth = normalize(st.img.double()), st.depth.double()
+    Kb = torch.as_tensor(st.K, dtype=torch.float64)
+    tgt, srcs = img[[2, 1]], [img[[1, 0]], img[[3, 2]]]
+    d_tgt, d_srcs = depth[[2, 1]], [depth[[1, 0]], depth[[3, 2]]]
+    noise = torch.tensor([0.02, -0.01, 0.01, 0.003, -0.002, 0.001], dtype=torch.float64)
+    def noisy(src, tgt_):
+        return torch.cat([geometry.mat_to_pose_vec(st.relative_pose(src=s, tgt=t).double()) + noise * (1 + k)
+                          for k, (s, t) in enumerate(zip(src, tgt_))])
+    poses = [noisy((1, 0), (2, 1)), noisy((3, 2), (2, 1))]
+    poses_inv = [noisy((2, 1), (1, 0)), noisy((2, 1), (3, 2))]
+    fwd, bwd = refine_snippet_poses(tgt, srcs, d_tgt, [[d] for d in d_srcs], poses, poses_inv, Kb, 2, stride=2)
+    for i in range(2):
+        P, Pi = geometry.as_matrix(poses[i]), geometry.as_matrix(poses_inv[i])
+        want_f = refine_pose(tgt, srcs[i], d_tgt, P, Kb, 2, stride=2) @ P
+        want_b = refine_pose(srcs[i], tgt, d_srcs[i], Pi, Kb, 2, stride=2) @ Pi
+        torch.testing.assert_close(fwd[i], want_f, rtol=1e-9, atol=1e-10)
+        torch.testing.assert_close(bwd[i], want_b, rtol=1e-9, atol=1e-10)
+        assert not torch.allclose(want_f, P)  # the refinement moved them
+
+
 def test_training_refines_from_the_configured_step(tmp_path, monkeypatch):
     """TrainConfig.pose_refine > 0 refines PoseNet's poses in every step from pose_refine_start
     on (and not with pose_refine 0); bad values are clear errors; the CLI's flags land in the

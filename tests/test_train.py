@@ -266,22 +266,39 @@ def test_stacked_frames_give_the_separate_calls_outputs_in_eval_mode(num_scales)
     assert no_pose[2] is None and no_pose[3] is None and len(no_pose[1]) == 2
 
 
-def test_stack_frames_trains_with_batchnorm_over_the_stack_and_reaches_the_checkpoint(tmp_path):
-    """In training mode the stacked call's BatchNorm normalises over all 3·B frames, so its
-    depths differ from the separate calls' (each normalised over its own B); a bad value is a
-    clear error; the CLI's --stack-frames lands in the checkpoint's config."""
+def test_stack_frames_trains_as_the_separate_calls_and_reaches_the_checkpoint(tmp_path):
+    """In training mode too the stacked calls normalise each frame's slice with its own batch
+    statistics (FrameBatchNorm2d under frames_apart): the same depths, poses, gradients and
+    BatchNorm running statistics as the separate calls, where one plain call on the stack
+    (statistics over all 3·B frames) differs; a bad value is a clear error; the CLI's
+    --stack-frames lands in the checkpoint's config."""
+    import copy
     from scdepth_mini import cli
-    from scdepth_mini.models import DepthNet
+    from scdepth_mini.models import DepthNet, PoseNet
     from scdepth_mini.train import SnippetModel
     torch.manual_seed(0)
-    depth_net = DepthNet("tiny").train()
+    nets = DepthNet("tiny", num_scales=2).train(), PoseNet("tiny").train()
+    twins = [copy.deepcopy(n) for n in nets]
     tgt, srcs = torch.randn(2, 3, 64, 96), [torch.randn(2, 3, 64, 96) + k for k in (1, 2)]
-    with torch.no_grad():
-        apart = SnippetModel(depth_net, None)(tgt, srcs)[0]
-        stacked = SnippetModel(depth_net, None, stack_frames=True)(tgt, srcs)[0]
-        alone = depth_net(torch.cat([tgt, *srcs]))[:2]
-    torch.testing.assert_close(stacked, alone)
-    assert (stacked - apart).abs().max() > 1e-3
+    outs = []
+    for depth_net, pose_net, stack in ((*nets, False), (*twins, True)):
+        dt, ds, P, Pi = SnippetModel(depth_net, pose_net, stack_frames=stack)(tgt, srcs)
+        flat = [*dt, *(d for scales in ds for d in scales), *P, *Pi]
+        sum((f * torch.linspace(-1, 2, f.numel()).reshape(f.shape)).sum() for f in flat).backward()
+        outs.append(flat)
+    for a, b in zip(*outs):
+        torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-6)
+    for net, twin in zip(nets, twins):
+        for (name, a), b in zip(net.named_parameters(), twin.parameters()):
+            scale = float(a.grad.abs().max())  # float32 sums in another order: relative to the gradient's size
+            torch.testing.assert_close(b.grad, a.grad, rtol=1e-3, atol=1e-5 * scale, msg=name)
+        for (name, a), b in zip(net.named_buffers(), twin.buffers()):
+            torch.testing.assert_close(b, a, rtol=1e-4, atol=1e-6, msg=name)
+    assert int(nets[0].encoder.bn1.num_batches_tracked) == 3 and int(nets[1].encoder.bn1.num_batches_tracked) == 4
+    with torch.no_grad():  # one plain call on the stack is not the same
+        pooled = copy.deepcopy(twins[0])(torch.cat([tgt, *srcs]))[0][:2]
+    assert (pooled - outs[1][0]).abs().max() > 1e-3
+    depth_net = nets[0]
     with pytest.raises(ValueError, match="TrainConfig.stack_frames: expected True or False, got 1"):
         tiny(stack_frames=1)
     with pytest.raises(ValueError, match="stack_frames: expected True or False, got 'yes'"):

@@ -721,12 +721,11 @@ the car as it is, the static failures would have to fall to less than half. Two 
 the stacked-frames probe below the unit came out at 34 m, so the floor of 0.0999 units is 3.4 m), but a wider range, disparity
 $\\alpha\\,\\sigma + 0.01$ with $\\alpha$ = 20 or 40 instead of 10 and the same start at depth
 0.2, gave 0.092 and 0.089, δ1 0.900 and 0.906 (training seed 0), the static failures up, not
-down; and running each network once a step on all its inputs stacked (`TrainConfig(stack_frames=True)`,
-`train --stack-frames`; on one batch DepthNet's three calls and PoseNet's four took 16 % and
-24 % less time as one call each) gave 0.086 and 0.108 on training seeds 0 and 1, three-video
-means 0.078 and 0.091. We have not traced why (BatchNorm then normalises over three frames of
-one snippet, or over a pair and its reverse); the loss outweighs the time saved, so the recipe
-keeps the release's separate calls.
+down; and running each network once a step on all its inputs stacked, with BatchNorm normalising
+over the whole stack (the first version of `TrainConfig(stack_frames=True)`; on one batch
+DepthNet's three calls and PoseNet's four took 16 % and 24 % less time as one call each) gave
+0.086 and 0.108 on training seeds 0 and 1, three-video means 0.078 and 0.091. Whether the pooled
+statistics were to blame we did not trace; the stacked calls now keep them per frame (below).
 Sources two frames away (`offset=2`: twice the baseline for the far surfaces), worse at 1000
 steps in an earlier recipe (above), did not train at all in this one (AbsRel 0.368). Nor did the
 full-size decoder (`half_res_decoder=False`: sharper depth edges, 20 % more time a step) help
@@ -755,6 +754,28 @@ keeps the decay near 0.99 for most of the run); and both learning rates cut to a
 1500 (0.087, δ1 0.914). Two ways to make a step cheaper did not either: channels-last
 convolutions (331 ms a step on two threads against 317) and `torch.compile` of the loss, whose
 first step had not finished after twelve minutes of compiling on two cores.
+
+**The same computation, in less time.** A step's many small operations cost more than their
+arithmetic on two cores, so since 2026-12-22 the recipe stacks what the release computes one
+piece at a time. DepthNet runs once on the three frames and PoseNet once on the four ordered
+pairs (`stack_frames=True`), but every BatchNorm layer normalises each frame's slice of the stack
+with that slice's own statistics and updates its running statistics slice after slice
+(`models.FrameBatchNorm2d`, switched on by `models.frames_apart`), so outputs, gradients and
+running statistics are the separate calls' up to float rounding (`tests/test_train.py` checks
+all three). The loss evaluates each scale's four directed pairs as two stacks
+(`objective.stacked_pairs`, each pair's masked means kept apart), and the pose refinement its
+four pairs in one call. On two threads (one batch a step, medians of 30 interleaved steps) a
+recipe step took 376 ms before, 348 ms with the loss and refinement stacked and 313 ms with the
+networks too. The benchmark's run (training seed 0, 2026-12-22) gave seed 1000 an AbsRel of
+0.0843 and δ1 0.916 (the previous code's run: 0.0855 and 0.918) in 10.9 minutes at 3.08 steps/s,
+on a machine whose step under the old code took 376 ms where the earlier run's took 317: about
+0.9 minutes over the budget on a day like this one. Three more probes of accuracy did not
+help (one thread, training seeds 0 and 1): the geometry weight $\\gamma$ at 0.25 (0.164 and 0.165,
+δ1 0.842 and 0.835; at 1.0 it had been 0.117, so the paper's 0.5 sits between two worse values);
+Monodepth2's smoothness on the mean-normalised disparity instead of the depth (stopped at 1200
+steps with 5.2 % of seed 1000's static pixels failing δ1 against 3.3 %); and averaging the five
+weight averages saved from 1200 to 2000 steps (0.088 and 0.100 against the last one's 0.085
+and 0.096), so the snapshots' swing is not noise an average removes.
 
 **Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
 than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one

@@ -96,7 +96,8 @@ def _add_train(sub) -> None:
     p.add_argument("--pose-refine-stride", type=int, metavar="S",
                    help="the refinement fits every S-th pixel along each axis (default 1; 2 is about 3x cheaper)")
     p.add_argument("--stack-frames", action="store_true", default=None,
-                   help="one call of each network per step on the frames stacked (not the release; faster, but worse on the corridor: book ch. 9)")
+                   help="one call of each network per step on the frames stacked, BatchNorm statistics still per frame "
+                        "(the separate calls' computation, faster on a CPU; book ch. 9)")
     p.add_argument("--pose-source", choices=("net", "gt"),
                    help="poses of the warps: PoseNet (default) or the true ones (diagnostic: perfect ego-motion)")
     p.set_defaults(func=_train)

@@ -5,7 +5,8 @@
 """
 from scdepth_mini.models.depth_net import DepthNet, DispDecoder, depth_to_logit, disp_to_depth
 from scdepth_mini.models.pose_net import PoseDecoder, PoseNet
-from scdepth_mini.models.resnet import ResNetEncoder, count_parameters, load_torchvision_state_dict
+from scdepth_mini.models.resnet import (FrameBatchNorm2d, ResNetEncoder, count_parameters, frames_apart,
+                                        load_torchvision_state_dict)
 
-__all__ = ["DepthNet", "DispDecoder", "PoseDecoder", "PoseNet", "ResNetEncoder",
-           "count_parameters", "depth_to_logit", "disp_to_depth", "load_torchvision_state_dict"]
+__all__ = ["DepthNet", "DispDecoder", "FrameBatchNorm2d", "PoseDecoder", "PoseNet", "ResNetEncoder",
+           "count_parameters", "frames_apart", "depth_to_logit", "disp_to_depth", "load_torchvision_state_dict"]

@@ -21,7 +21,8 @@ encoder and its keys are ignored. Nothing is ever downloaded.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 
 import torch
 from torch import nn
@@ -34,6 +35,45 @@ ARCHS = {
     "resnet50": ("bottleneck", (3, 4, 6, 3), 64, (64, 128, 256, 512)),
     "tiny": ("basic", (1, 1, 1, 1), 16, (16, 32, 64, 128)),
 }
+
+
+class FrameBatchNorm2d(nn.BatchNorm2d):
+    """``nn.BatchNorm2d`` (the same parameters, buffers and state_dict keys) that can normalise
+    a stack of frames as if each had had its own call.
+
+    While ``frames`` is k > 1 (set by :func:`frames_apart`) a training-mode forward on
+    (k·B,C,H,W) normalises each slice of B with that slice's own batch statistics and updates
+    the running statistics slice after slice, in stack order: the outputs, running mean and
+    variance and ``num_batches_tracked`` of k separate calls, from one call of the layers
+    around it. In eval mode (running statistics) and with ``frames`` 1 it is nn.BatchNorm2d.
+    """
+
+    frames = 1
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.frames == 1 or not self.training:
+            return super().forward(x)
+        if x.shape[0] % self.frames:
+            raise ValueError(f"x: expected a batch of {self.frames} equal slices (frames_apart), "
+                             f"got {x.shape[0]} rows")
+        return torch.cat([super(FrameBatchNorm2d, self).forward(part) for part in x.chunk(self.frames)])
+
+
+@contextmanager
+def frames_apart(net: nn.Module, frames: int) -> Iterator[nn.Module]:
+    """Within the block, ``net``'s BatchNorm layers (:class:`FrameBatchNorm2d`) treat each
+    forward's batch as ``frames`` stacked calls of equal size (outputs and running statistics
+    as separate calls give); afterwards they are plain again. Yields ``net``."""
+    if not isinstance(frames, int) or isinstance(frames, bool) or frames < 1:
+        raise ValueError(f"frames: expected an int ≥ 1, got {frames!r}")
+    layers = [m for m in net.modules() if isinstance(m, FrameBatchNorm2d)]
+    for m in layers:
+        m.frames = frames
+    try:
+        yield net
+    finally:
+        for m in layers:
+            m.frames = 1
 
 
 def conv3x3(cin: int, cout: int, stride: int = 1) -> nn.Conv2d:
@@ -54,10 +94,10 @@ class BasicBlock(nn.Module):
     def __init__(self, cin: int, planes: int, stride: int = 1, downsample: nn.Module | None = None):
         super().__init__()
         self.conv1 = conv3x3(cin, planes, stride)
-        self.bn1 = nn.BatchNorm2d(planes)
+        self.bn1 = FrameBatchNorm2d(planes)
         self.relu = nn.ReLU(inplace=True)
         self.conv2 = conv3x3(planes, planes)
-        self.bn2 = nn.BatchNorm2d(planes)
+        self.bn2 = FrameBatchNorm2d(planes)
         self.downsample = downsample
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -76,11 +116,11 @@ class Bottleneck(nn.Module):
     def __init__(self, cin: int, planes: int, stride: int = 1, downsample: nn.Module | None = None):
         super().__init__()
         self.conv1 = conv1x1(cin, planes)
-        self.bn1 = nn.BatchNorm2d(planes)
+        self.bn1 = FrameBatchNorm2d(planes)
         self.conv2 = conv3x3(planes, planes, stride)
-        self.bn2 = nn.BatchNorm2d(planes)
+        self.bn2 = FrameBatchNorm2d(planes)
         self.conv3 = conv1x1(planes, planes * self.expansion)
-        self.bn3 = nn.BatchNorm2d(planes * self.expansion)
+        self.bn3 = FrameBatchNorm2d(planes * self.expansion)
         self.relu = nn.ReLU(inplace=True)
         self.downsample = downsample
 
@@ -101,7 +141,7 @@ def make_stage(block: type, cin: int, planes: int, blocks: int, stride: int) -> 
     cout = planes * block.expansion
     downsample = None
     if stride != 1 or cin != cout:
-        downsample = nn.Sequential(conv1x1(cin, cout, stride), nn.BatchNorm2d(cout))
+        downsample = nn.Sequential(conv1x1(cin, cout, stride), FrameBatchNorm2d(cout))
     layers = [block(cin, planes, stride, downsample)]
     layers += [block(cout, planes) for _ in range(1, blocks)]
     return nn.Sequential(*layers)
@@ -132,7 +172,7 @@ class ResNetEncoder(nn.Module):
         block = BLOCKS[kind]
         self.name, self.in_channels = name, in_channels
         self.conv1 = nn.Conv2d(in_channels, stem, 7, stride=2, padding=3, bias=False)
-        self.bn1 = nn.BatchNorm2d(stem)
+        self.bn1 = FrameBatchNorm2d(stem)
         self.relu = nn.ReLU(inplace=True)
         self.maxpool = nn.MaxPool2d(3, stride=2, padding=1)
         cin = stem
