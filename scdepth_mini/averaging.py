@@ -38,19 +38,22 @@ class WeightAverage:
 
     @torch.no_grad()
     def update(self, nets: dict[str, torch.nn.Module]) -> None:
-        """Move every averaged parameter and float buffer towards ``nets``' current values."""
+        """Move every averaged parameter and float buffer towards ``nets``' current values
+        (one fused lerp over all of them; BatchNorm's num_batches_tracked copied)."""
         if set(nets) != set(self.nets):
             raise ValueError(f"WeightAverage.update: expected networks {sorted(self.nets)}, got {sorted(nets)}")
-        w = 1.0 - self.current_decay()
+        averaged, current, counters = [], [], []
         for name, net in nets.items():
             avg = self.nets[name]
-            for a, p in zip(avg.parameters(), net.parameters()):
-                a.lerp_(p.detach(), w)
-            for a, b in zip(avg.buffers(), net.buffers()):
+            for a, b in [*zip(avg.parameters(), net.parameters()), *zip(avg.buffers(), net.buffers())]:
                 if a.dtype.is_floating_point:
-                    a.lerp_(b, w)
+                    averaged.append(a)
+                    current.append(b.detach())
                 else:  # BatchNorm's num_batches_tracked
-                    a.copy_(b)
+                    counters.append((a, b))
+        torch._foreach_lerp_(averaged, current, 1.0 - self.current_decay())
+        for a, b in counters:
+            a.copy_(b)
         self.updates += 1
 
     def state_dict(self) -> dict:

@@ -277,9 +277,10 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     pairs = [p for i in range(n_src) for fwd, bwd in per_scale for p in (fwd[i], bwd[i])]
     photo = torch.stack([p.photo for p in pairs]).sum()
     geometry_term = torch.stack([p.geometry for p in pairs]).sum()
-    smooth = losses.smoothness_loss(_scales("depth_tgt", depth_tgt, size, 1)[0], img_tgt)
-    for i, img_src in enumerate(imgs_src):
-        smooth = smooth + losses.smoothness_loss(_scales(f"depths_src[{i}]", depths_src[i], size, 1)[0], img_src)
+    named = [("depth_tgt", depth_tgt)] + [(f"depths_src[{i}]", d) for i, d in enumerate(depths_src)]
+    full = torch.cat([_scales(name, d, size, 1)[0] for name, d in named])  # every frame's full-size depth
+    # each frame's smoothness is a mean over its B images: their sum is (1+S)x the stack's mean
+    smooth = (1 + n_src) * losses.smoothness_loss(full, torch.cat([img_tgt, srcs]))
     cycle = sum(pose_cycle(a, b) for a, b in zip(T_src_tgt, T_tgt_src))
     total = cfg.w_photo * photo + cfg.w_smooth * smooth + cfg.w_geometry * geometry_term
     if cfg.w_pose_cycle:

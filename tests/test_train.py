@@ -136,6 +136,30 @@ def test_pose_lr_sets_posenet_step_size():
     assert largest_moves(tiny(steps=1, lr=1e-4)) == pytest.approx([1e-4, 1e-4], rel=1e-3)
 
 
+def test_optimizer_is_fused_adam_with_the_for_loop_adams_steps():
+    """build_optimizer uses PyTorch's fused Adam on a CPU; three steps on the same gradients move
+    every parameter as the per-tensor (for-loop) Adam with the same groups does."""
+    import copy
+    from scdepth_mini.train import build_networks, build_optimizer
+    cfg = tiny(lr=1e-3, pose_lr=3e-3)
+    nets = build_networks(cfg, torch.device("cpu"))
+    twins, start = copy.deepcopy(nets), copy.deepcopy(nets)
+    fused = build_optimizer(cfg, *nets)
+    assert fused.defaults["fused"] is True and [g["lr"] for g in fused.param_groups] == [1e-3, 3e-3]
+    loop = torch.optim.Adam([{"params": list(twins[0].parameters()), "lr": 1e-3},
+                             {"params": list(twins[1].parameters()), "lr": 3e-3}], betas=(0.9, 0.999), foreach=False)
+    g = torch.Generator().manual_seed(0)
+    for _ in range(3):
+        for a, b in zip([*nets[0].parameters(), *nets[1].parameters()], [*twins[0].parameters(), *twins[1].parameters()]):
+            a.grad = torch.randn(a.shape, generator=g)
+            b.grad = a.grad.clone()
+        fused.step()
+        loop.step()
+    for a, b in zip([*nets[0].parameters(), *nets[1].parameters()], [*twins[0].parameters(), *twins[1].parameters()]):
+        torch.testing.assert_close(a, b, rtol=1e-6, atol=1e-7)
+    assert all((a - b).abs().max() > 1e-4 for a, b in zip(nets[0].parameters(), start[0].parameters()))  # they moved
+
+
 def test_init_depth_reaches_the_networks_and_the_checkpoint(tmp_path):
     """TrainConfig.init_depth sets the fresh DepthNet's disparity biases (models.depth_to_logit);
     out of range it is a clear error naming the field; the CLI's --init-depth lands in the
