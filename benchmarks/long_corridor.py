@@ -139,7 +139,19 @@ not today's 376). Not better (probes, one thread, 2026-12-22, training seeds
 two worse ones); smoothness on the normalised disparity instead of depth (Monodepth2's; patched)
 stopped at 1200 steps with the static failures at 5.2 % against 3.3 % (0.097, δ1 0.904; seed 1
 0.112, 0.907, the recipe's 0.111, 0.903); averaging the weight averages of the checkpoints from
-1200 to 2000 steps 0.088 / 0.100, δ1 0.919 / 0.909 against the last one's 0.085 / 0.096, 0.914 / 0.904.
+1200 to 2000 steps 0.088 / 0.100, δ1 0.919 / 0.909 against the last one's 0.085 / 0.096, 0.914 / 0.904;
+PoseNet on half-size images (patched; a cheaper step) stopped at 1200 steps at 0.126, δ1 0.873
+(seed 0; the recipe 0.096, 0.920); sources two frames away on every second step from 300 to 1400
+only (seed 1) 0.102, δ1 0.917, static failures 4.1 % (the recipe 0.096, 0.904, 4.7 %; to 2000 steps
+0.104, 0.922, 3.2 %). Then Adam's fused kernel (``build_optimizer``; 11 → 2 ms a step), one fused
+lerp for the weight average and one smoothness call on the stacked frames: the same arithmetic
+again, but rounded differently, and the benchmark's run (two threads, training seed 0, 2026-12-22)
+gave 0.0965, δ1 0.905, scale std 0.038, fitness 0.657, three-video means 0.082 / 0.920, 200-frame
+means 0.069 / 0.949 in 11.3 minutes at 2.98 steps/s (a slower hour of the same machine). Training
+is chaotic: the two codes' loss histories agree to 3e-6 at step 2 and differ by up to 0.38 by step
+51 (60 steps, two threads), so a run's AbsRel on seed 1000 is one draw from a spread (seven runs of
+this recipe, training seeds 0 and 1: 0.084 … 0.097, mean 0.089, standard deviation 0.005), and single runs cannot separate changes
+smaller than about 0.01.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;

@@ -777,6 +777,20 @@ steps with 5.2 % of seed 1000's static pixels failing δ1 against 3.3 %); and av
 weight averages saved from 1200 to 2000 steps (0.088 and 0.100 against the last one's 0.085
 and 0.096), so the snapshots' swing is not noise an average removes.
 
+**One run is one draw.** Two further changes of the same kind followed: PyTorch's fused Adam
+kernel (11 → 2 ms a step) and one fused update of the weight average, both the same arithmetic
+rounded differently. The benchmark's run with them (training seed 0, the same day) gave seed 1000
+0.0965 and δ1 0.905, against 0.0843 and 0.916 the run before. Nothing was lost in the arithmetic:
+the two codes' loss histories agree to 3·10⁻⁶ at step 2 and differ by up to 0.38 by step 51. The
+training is chaotic, a rounding difference grows into a different network within fifty steps,
+and seven runs of this recipe (different seeds, thread counts and roundings) gave seed 1000
+AbsRels from 0.084 to 0.097. A single run's figure is one draw from that spread (mean 0.089,
+standard deviation 0.005), and single-run probes cannot tell apart changes smaller than about 0.01. Most of the
+differences in the paragraphs above are of that size; the ones that are larger (the pyramid, the
+refinement, twenty layouts, the weight average itself) are the ones the recipe kept. Two probes of
+this session were clearly worse: PoseNet on half-size images (0.126 at 1200 steps) and sources two
+frames away on every second step up to step 1400 only (0.102 on training seed 1, against 0.096).
+
 **Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
 than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one
 thread, the disparity heads' biases at 0; a probe, 2026-12-18), 11.6 % of seed 1000's pixels
