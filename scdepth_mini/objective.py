@@ -181,9 +181,8 @@ def stacked_pairs(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch
     geometry_term = losses.grouped_masked_mean(diff_depth, mask, groups, cfg.min_count)
     parts = [photo_map, mask, diff_depth, self_mask, w.img, w.valid, w.depth_computed, w.depth_sampled,
              w.uv_src, a_mask]
-    split = [[None] * groups if t is None else t.chunk(groups) for t in parts]
-    return [PairTerms(photo[g], geometry_term[g], *(t[g] for t in split[:4]), WarpResult(*(t[g] for t in split[4:9])),
-                      split[9][g]) for g in range(groups)]
+    rows = zip(*([None] * groups if t is None else t.chunk(groups) for t in parts))  # per pair: its 10 slices
+    return [PairTerms(p, gt, *r[:4], WarpResult(*r[4:9]), r[9]) for p, gt, r in zip(photo, geometry_term, rows)]
 
 
 def _with_content(w: WarpResult, content_tgt, content_src, cfg: LossConfig) -> torch.Tensor:
