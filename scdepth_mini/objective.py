@@ -259,6 +259,9 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     size, (n, up), B = tuple(img_tgt.shape[-2:]), (cfg.num_scales, not cfg.pyramid), img_tgt.shape[0]
     d_tgt = _scales("depth_tgt", depth_tgt, size, n, up)
     d_src = [_scales(f"depths_src[{i}]", d, size, n, up) for i, d in enumerate(depths_src)]
+    for i, d in enumerate(d_src):
+        if len(d) != len(d_tgt):
+            raise ValueError(f"depths_src[{i}]: expected {len(d_tgt)} scale(s), as depth_tgt gives, got {len(d)}")
     srcs, content = _stacked_sources(img_tgt, imgs_src, content_src)
     fwd_T, bwd_T = (torch.cat([_pose(f"{name}[{i}]", T, B) for i, T in enumerate(seq)])
                     for name, seq in (("T_src_tgt", T_src_tgt), ("T_tgt_src", T_tgt_src)))

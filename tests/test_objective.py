@@ -309,6 +309,9 @@ def test_stacked_pairs_are_the_separate_pairs():
     torch.testing.assert_close(t.photo, sum(p.photo for p in want))
     with pytest.raises(ValueError, match=r"imgs_src\[1\]: expected shape \(2,3,16,24\)"):
         snippet_loss(imgs[1], [imgs[0], imgs[2][:1]], depths[1], [depths[0], depths[2]], poses[:2], poses[2:], K)
+    with pytest.raises(ValueError, match=r"depths_src\[1\]: expected 2 scale\(s\), as depth_tgt gives, got 1"):
+        snippet_loss(imgs[1], [imgs[0], imgs[2]], [depths[1], coarse[1]], [[depths[0], coarse[0]], [depths[2]]],
+                     poses[:2], poses[2:], K, cfg)
     with pytest.raises(ValueError, match=r"T_tgt_src\[0\]: expected batch size 2 \(as img_tgt\), got 1"):
         snippet_loss(imgs[1], [imgs[0], imgs[2]], depths[1], [depths[0], depths[2]], poses[:2],
                      [poses[2][:1], poses[3]], K)
