@@ -295,12 +295,10 @@ def _stacked_sources(img_tgt, imgs_src, content_src) -> tuple:
     their content masks (S·B,1,H,W) stacked, or None."""
     for i, src in enumerate(imgs_src):
         validate.tensor(f"imgs_src[{i}]", src, tuple(img_tgt.shape))
-    if content_src is None:
-        return torch.cat(list(imgs_src)), None
-    if any(c is None for c in content_src):
+    if content_src is not None and any(c is None for c in content_src):
         raise ValueError("content_src: expected a (B,1,H,W) mask for every source image, or None for all, "
                          f"got {[None if c is None else tuple(c.shape) for c in content_src]}")
-    return torch.cat(list(imgs_src)), torch.cat(list(content_src))
+    return torch.cat(list(imgs_src)), None if content_src is None else torch.cat(list(content_src))
 
 
 def _pose(name: str, T: torch.Tensor, batch: int) -> torch.Tensor:

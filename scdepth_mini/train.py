@@ -233,11 +233,10 @@ def build_optimizer(cfg: TrainConfig, depth_net: DepthNet, pose_net: PoseNet) ->
     float on a CPU or CUDA device (Adam's arithmetic in one call instead of several per tensor:
     on two CPU threads 1.8 ms a corridor-recipe step against 15 ms)."""
     pose_lr = cfg.lr if cfg.pose_lr is None else cfg.pose_lr
-    params = [*depth_net.parameters(), *pose_net.parameters()]
-    fused = all(p.device.type in ("cpu", "cuda") and p.dtype.is_floating_point for p in params)
-    return torch.optim.Adam([{"params": list(depth_net.parameters()), "lr": cfg.lr},
-                             {"params": list(pose_net.parameters()), "lr": pose_lr}],
-                            lr=cfg.lr, betas=(0.9, 0.999), fused=fused or None)
+    groups = [{"params": list(depth_net.parameters()), "lr": cfg.lr},
+              {"params": list(pose_net.parameters()), "lr": pose_lr}]
+    fused = all(p.device.type in ("cpu", "cuda") and p.dtype.is_floating_point for g in groups for p in g["params"])
+    return torch.optim.Adam(groups, lr=cfg.lr, betas=(0.9, 0.999), fused=fused or None)
 
 
 def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False):
