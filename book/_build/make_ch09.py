@@ -491,6 +491,16 @@ the budget allow the issue's target of 0.08 when the depth is given; what is mis
 the photometric error does not teach in that many steps, about 0.05 on this video (with true
 poses the oncoming car carries a fifth of the three videos' error).
 
+Rerun at the benchmark's own recipe (2026-12-24: 96×320, 20 layouts, 2000 steps, one run of
+each rung, printed below), the ladder read, as three-video means, PoseNet 0.082 → true poses
+0.078 → true depth 0.056, and on seed 1000 0.0965 → 0.090 → 0.063. Perfect poses bought
+0.004 to 0.007, about one standard deviation of the run-to-run spread (next section), and
+even with them seed 1000 stayed above the issue's 0.08; learning from the photometric error
+instead of the true depth cost 0.022 on the means and 0.027 on seed 1000, most of it on
+surfaces beyond 10 m and on the oncoming car. So no better pose estimate, PoseNet's or the
+refinement's, can close the gap to 0.08: only what the photometric loss teaches about far,
+low-parallax surfaces and about the car can, and for the car it teaches the wrong depth.
+
 How much the held-out figure depends on the video: in 40 frames (24 m of driving) the
 oncoming car passes the camera in about half the frames and fills a few per cent of the
 pixels, but it carries a large share of the AbsRel (printed below). The self-supervised
@@ -514,6 +524,10 @@ if bound:
                   if f"{kind} {n} layouts abs_rel" in bound]
         print(f"ladder, {n} training layout(s), mean AbsRel of 3 held-out videos: "
               + "  →  ".join(f"{k} {v:.4f}" for k, v in ladder))
+        on_1000 = [(name, bound[f"{kind} {n} layouts abs_rel_seed1000"]) for name, kind in kinds
+                   if f"{kind} {n} layouts abs_rel_seed1000" in bound]
+        print(f"  the same rungs on seed 1000 alone (the benchmark's video; the target is ≤ 0.08): "
+              + "  →  ".join(f"{k} {v:.4f}" for k, v in on_1000))
     if corridor_now:
         print(f"the benchmark run (long_corridor.py: {corridor_now.get('corridor_setting')}): mean AbsRel "
               f"{corridor_now.get('corridor_abs_rel_3_videos')}, on seed 1000 {corridor_now.get('corridor_abs_rel')}")
