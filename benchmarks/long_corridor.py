@@ -151,7 +151,17 @@ means 0.069 / 0.949 in 11.3 minutes at 2.98 steps/s (a slower hour of the same m
 is chaotic: the two codes' loss histories agree to 3e-6 at step 2 and differ by up to 0.38 by step
 51 (60 steps, two threads), so a run's AbsRel on seed 1000 is one draw from a spread (seven runs of
 this recipe, training seeds 0 and 1: 0.084 … 0.097, mean 0.089, standard deviation 0.005), and single runs cannot separate changes
-smaller than about 0.01.
+smaller than about 0.01. On one machine a run repeats exactly: rerun on 2026-12-24 (the same code,
+recipe and seed) the benchmark gave 0.0965, δ1 0.9045 again, in 11.33 minutes at 2.974 steps/s.
+Not adopted (2026-12-24): one PoseNet pass per pair, the reverse pose its inverse
+(``--pose-passes 1``, ``TrainConfig.pose_passes``; Monodepth2's way): 0.906x the step time (two
+threads, medians of 54 interleaved steps: 332 against 367 ms), but seed 1000 0.089 / 0.103, δ1
+0.909 / 0.906, three-video means 0.080 / 0.087 (probes, one thread, training seeds 0 / 1; with the
+earlier patched probe's 0.091 a mean of 0.094 over three runs against the recipe's 0.089 over
+seven), and the time it saves would not bring this machine's run under ten minutes either
+(about 10.3). Nor Monodepth's flip post-processing at evaluation (each frame's depth averaged with
+that of its mirror image, mirrored back; patched): the benchmark's networks gave seed 1000 0.0942
+instead of 0.0965, δ1 0.905, three-video means 0.0817 instead of 0.0821.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the car's bias by its distance; the photometric error on the
 car's pixels as its depth is scaled, for the trained networks and for the true depth and poses;
@@ -162,7 +172,7 @@ Usage: python benchmarks/long_corridor.py [--steps 2000] [--size 96x320] [--num-
                                           [--train-sequences 20] [--lr 5e-4] [--pose-lr 2e-3] [--pose-cycle 0.5]
                                           [--ema 0.99] [--init-depth D] [--auto-mask] [--batch-size 2]
                                           [--no-half-res-decoder] [--antialias] [--pose-refine N]
-                                          [--pose-refine-stride S] [--no-stack-frames]
+                                          [--pose-refine-stride S] [--no-stack-frames] [--pose-passes 1]
 (``--batch-size 4 --steps 800 --no-half-res-decoder``: the recipe before the sixth change.)
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
@@ -188,7 +198,7 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, num_scales=3, pose_cycle=0.5,
               ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
               half_res_decoder=True, antialias=False, pose_refine=1,
-              pose_refine_stride=2, stack_frames=True)
+              pose_refine_stride=2, stack_frames=True, pose_passes=2)
 
 
 def recipe_config(**changes):
@@ -219,6 +229,7 @@ def setting(cfg) -> str:
             f"{'area-sampled pixels, ' if cfg.antialias else ''}"
             f"{refined(cfg) if cfg.pose_refine else ''}"
             f"{'frames stacked, ' if cfg.stack_frames else ''}"
+            f"{'one PoseNet pass per pair, ' if cfg.pose_passes == 1 else ''}"
             f"{cfg.train_frames} frames from {cfg.train_sequences} layout(s)")
 
 
@@ -310,6 +321,9 @@ def main(argv=None) -> None:
     ap.add_argument("--stack-frames", action=argparse.BooleanOptionalAction, default=RECIPE["stack_frames"],
                     help="one call of each network a step on the frames stacked, BatchNorm per frame (TrainConfig.stack_frames; "
                          "the separate calls' computation, faster; --no-stack-frames: the release's separate calls)")
+    ap.add_argument("--pose-passes", type=int, choices=(1, 2), default=RECIPE["pose_passes"],
+                    help="PoseNet passes per pair (TrainConfig.pose_passes): 2 both ways (the release), 1 one way and "
+                         "the reverse pose its inverse (not the release; probed, not adopted)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(**{**{k: getattr(args, k) for k in RECIPE}, "pose_lr": args.pose_lr or None})

@@ -27,7 +27,7 @@ from scdepth_mini.data.scenes import MAX_DEPTH
 from scdepth_mini.data.snippets import batch_indices  # noqa: F401 (re-exported: part of the training API)
 from scdepth_mini.data.snippets import SnippetDataset, collate, step_batches
 from scdepth_mini.data.sources import check_data_options, training_datasets
-from scdepth_mini.geometry import inverse_pose
+from scdepth_mini.geometry import as_matrix, inverse_pose
 from scdepth_mini.inference import predict_depths
 from scdepth_mini.objective import LossConfig, snippet_loss
 from scdepth_mini.pose_refine import refine_snippet_poses
@@ -78,6 +78,7 @@ class TrainConfig:
     pose_refine_start: int = 300     # the first step that refines (DepthNet's depth roughly right by then)
     pose_refine_stride: int = 1      # the refinement fits every s-th pixel along each axis (about s² times cheaper)
     stack_frames: bool = False       # one call of each network a step, inputs stacked, BatchNorm per frame (faster)
+    pose_passes: int = 2             # PoseNet passes a pair: 2 both ways (the release); 1 (NOT the release) T_tgt_src = T_src_tgt⁻¹
     seed: int = 0
     device: str = "cpu"              # "cpu" | "cuda" | "auto"
     workers: int = 0                 # processes reading and augmenting snippets ahead (0: this one; same results)
@@ -109,6 +110,7 @@ class TrainConfig:
         validation.flag("TrainConfig.half_res_decoder", self.half_res_decoder)
         validation.flag("TrainConfig.antialias", self.antialias)
         validation.flag("TrainConfig.stack_frames", self.stack_frames)
+        check_pose_passes("TrainConfig.pose_passes", self.pose_passes)
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:
@@ -187,17 +189,22 @@ class SnippetModel(torch.nn.Module):
     (poses T_src_tgt (B,6), poses_inv T_tgt_src), each call separate as in the release
     (BatchNorm statistics per frame). ``stack_frames`` (NOT the release's code, the same
     computation): one DepthNet call on the 1+S frames stacked (batch (1+S)·B) and one PoseNet call
-    on the 2S pairs stacked (batch 2S·B), the BatchNorm layers normalising each frame's slice with
+    on the pairs stacked (batch 2S·B, or S·B), the BatchNorm layers normalising each frame's slice with
     its own statistics (:func:`~scdepth_mini.models.frames_apart`): the separate calls' outputs,
     gradients and running statistics up to float rounding, from fewer, larger convolutions
-    (about 16 % less network time a corridor-recipe step on two CPU threads). With
-    ``pose_net=None`` (``pose_source="gt"``) poses and poses_inv are None.
+    (about 16 % less network time a corridor-recipe step on two CPU threads). ``pose_passes=1``
+    (NOT the release): PoseNet runs once per pair, target → source, and poses_inv are the
+    inverses of those poses, (B,4,4) (half PoseNet's work; the pose cycle is then 0 up to
+    rounding). With ``pose_net=None`` (``pose_source="gt"``) poses and poses_inv are None.
     """
 
-    def __init__(self, depth_net: DepthNet, pose_net: "PoseNet | None", stack_frames: bool = False):
+    def __init__(self, depth_net: DepthNet, pose_net: "PoseNet | None", stack_frames: bool = False,
+                 pose_passes: int = 2):
         super().__init__()
         validation.flag("stack_frames", stack_frames)
+        check_pose_passes("pose_passes", pose_passes)
         self.depth_net, self.pose_net, self.stack_frames = depth_net, pose_net, stack_frames
+        self.pose_passes = pose_passes
 
     def forward(self, img_tgt, imgs_src):
         if self.stack_frames:
@@ -207,6 +214,8 @@ class SnippetModel(torch.nn.Module):
         if self.pose_net is None:
             return depth_tgt, depths_src, None, None
         poses = [self.pose_net(img_tgt, src) for src in imgs_src]      # T_src_tgt
+        if self.pose_passes == 1:
+            return depth_tgt, depths_src, poses, [inverse_pose(as_matrix(P)) for P in poses]
         poses_inv = [self.pose_net(src, img_tgt) for src in imgs_src]  # T_tgt_src (a second pass)
         return depth_tgt, depths_src, poses, poses_inv
 
@@ -222,9 +231,20 @@ class SnippetModel(torch.nn.Module):
             frames = list(out.split(B))
         if self.pose_net is None:
             return frames[0], frames[1:], None, None
+        if self.pose_passes == 1:
+            with frames_apart(self.pose_net, S):
+                poses = list(self.pose_net(torch.cat([img_tgt] * S), torch.cat(imgs_src)).split(B))
+            return frames[0], frames[1:], poses, [inverse_pose(as_matrix(P)) for P in poses]
         with frames_apart(self.pose_net, 2 * S):
             pairs = self.pose_net(torch.cat([img_tgt] * S + imgs_src), torch.cat(imgs_src + [img_tgt] * S)).split(B)
         return frames[0], frames[1:], list(pairs[:S]), list(pairs[S:])
+
+
+def check_pose_passes(name: str, passes) -> None:
+    """``passes`` must be 1 or 2 (PoseNet passes per pair); else a ValueError naming ``name``."""
+    if isinstance(passes, bool) or passes not in (1, 2):
+        raise ValueError(f"{name}: expected 1 (one PoseNet pass per pair, the reverse pose its inverse) "
+                         f"or 2 (both ways, the release), got {passes!r}")
 
 
 def build_optimizer(cfg: TrainConfig, depth_net: DepthNet, pose_net: PoseNet) -> torch.optim.Adam:
@@ -283,7 +303,7 @@ def validate(nets: dict, val, cfg: TrainConfig, device) -> dict:
     if not isinstance(val, SnippetDataset):
         return validate_depth(nets["depth_net"], val)
     modes = {name: net.training for name, net in nets.items()}
-    model, sums = SnippetModel(nets["depth_net"], nets["pose_net"], cfg.stack_frames).eval(), {}
+    model, sums = SnippetModel(nets["depth_net"], nets["pose_net"], cfg.stack_frames, cfg.pose_passes).eval(), {}
     with torch.no_grad():
         for first in range(0, len(val), cfg.batch_size):
             batch = collate([val[i] for i in range(first, min(first + cfg.batch_size, len(val)))])
@@ -326,7 +346,7 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
         start, history, validation = ckpt.restore(resume, cfg, depth_net, pose_net, optimizer, average)
     result = average.nets if average is not None else nets  # the model the run delivers
     model = distributed.wrap(SnippetModel(depth_net, pose_net if cfg.pose_source == "net" else None,
-                                               cfg.stack_frames), world, device)
+                                               cfg.stack_frames, cfg.pose_passes), world, device)
     data, val = training_datasets(cfg, report=tqdm.write if progress and world.is_main else None)
     out = Path(out_dir) if out_dir is not None and world.is_main else None
     t0, last = time.perf_counter(), None

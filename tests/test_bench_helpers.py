@@ -102,6 +102,10 @@ def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_
     long_corridor.main(["--no-stack-frames"])
     assert long_corridor.recipe_config(**seen).stack_frames is False
     assert "frames stacked" not in long_corridor.setting(long_corridor.recipe_config(**seen))
+    assert long_corridor.recipe_config(**seen).pose_passes == 2
+    long_corridor.main(["--pose-passes", "1"])
+    assert long_corridor.recipe_config(**seen).pose_passes == 1
+    assert "one PoseNet pass per pair" in long_corridor.setting(long_corridor.recipe_config(**seen))
 
 
 def test_bound_runs_train_the_benchmark_recipe_and_return_its_averaged_networks():

@@ -330,3 +330,42 @@ def test_stack_frames_trains_as_the_separate_calls_and_reaches_the_checkpoint(tm
     assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
                      "--stack-frames"]) == 0
     assert load_checkpoint(tmp_path / "last.pt")[2].stack_frames is True
+
+
+@pytest.mark.parametrize("stack", [False, True])
+def test_one_pose_pass_runs_posenet_once_a_pair_and_inverts_it(stack, tmp_path):
+    """SnippetModel(pose_passes=1): PoseNet sees each pair once, target then source (S calls,
+    or one call of S·B rows when stacked), the forward poses are those of the two-pass model
+    and each reverse pose is the exact inverse of its forward one, T_tgt_src · T_src_tgt = I,
+    so the pose cycle is 0; gradients reach PoseNet through both; bad values are clear errors;
+    the CLI's --pose-passes 1 lands in the checkpoint's config."""
+    from scdepth_mini import cli
+    from scdepth_mini.geometry import pose_vec_to_mat
+    from scdepth_mini.models import DepthNet, PoseNet
+    from scdepth_mini.objective import pose_cycle
+    from scdepth_mini.train import SnippetModel
+    torch.manual_seed(0)
+    depth_net, pose_net = DepthNet("tiny").eval(), PoseNet("tiny").eval()
+    tgt, srcs = torch.randn(2, 3, 64, 96), [torch.randn(2, 3, 64, 96) for _ in range(2)]
+    rows = []
+    pose_net.register_forward_hook(lambda m, args, out: rows.append(args[0].shape[0]))
+    one = SnippetModel(depth_net, pose_net, stack_frames=stack, pose_passes=1)(tgt, srcs)
+    assert rows == ([4] if stack else [2, 2])
+    with torch.no_grad():
+        two = SnippetModel(depth_net, pose_net, stack_frames=stack)(tgt, srcs)
+    for P, P2, Pi in zip(one[2], two[2], one[3]):
+        torch.testing.assert_close(P.detach(), P2, rtol=1e-5, atol=1e-7)
+        assert Pi.shape == (2, 4, 4)
+        torch.testing.assert_close(Pi @ pose_vec_to_mat(P), torch.eye(4).expand(2, 4, 4), rtol=0, atol=1e-6)
+        assert float(pose_cycle(P.detach(), Pi.detach())) < 1e-10
+    sum(Pi[:, :3, 3].sum() for Pi in one[3]).backward()  # the reverse poses alone carry gradient to PoseNet
+    assert any(p.grad is not None and float(p.grad.abs().sum()) > 0 for p in pose_net.parameters())
+    for bad in (0, 3, True, "1"):
+        with pytest.raises(ValueError, match=f"pose_passes: expected 1 .* or 2 .*, got {bad!r}"):
+            SnippetModel(depth_net, pose_net, pose_passes=bad)
+    with pytest.raises(ValueError, match="TrainConfig.pose_passes: expected 1"):
+        tiny(pose_passes=3)
+    if stack:
+        assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
+                         "--pose-passes", "1"]) == 0
+        assert load_checkpoint(tmp_path / "last.pt")[2].pose_passes == 1

@@ -495,7 +495,8 @@ Rerun at the benchmark's own recipe (2026-12-24: 96×320, 20 layouts, 2000 steps
 each rung, printed below), the ladder read, as three-video means, PoseNet 0.082 → true poses
 0.078 → true depth 0.056, and on seed 1000 0.0965 → 0.090 → 0.063. Perfect poses bought
 0.004 to 0.007, about one standard deviation of the run-to-run spread (next section), and
-even with them seed 1000 stayed above the issue's 0.08; learning from the photometric error
+even with them seed 1000 stayed above the issue's 0.08 (two more true-pose runs, training seeds
+1 and 2 on one thread: 0.084 and 0.087, three-video means 0.073 and 0.077); learning from the photometric error
 instead of the true depth cost 0.022 on the means and 0.027 on seed 1000, most of it on
 surfaces beyond 10 m and on the oncoming car. So no better pose estimate, PoseNet's or the
 refinement's, can close the gap to 0.08: only what the photometric loss teaches about far,
@@ -804,6 +805,13 @@ differences in the paragraphs above are of that size; the ones that are larger (
 refinement, twenty layouts, the weight average itself) are the ones the recipe kept. Two probes of
 this session were clearly worse: PoseNet on half-size images (0.126 at 1200 steps) and sources two
 frames away on every second step up to step 1400 only (0.102 on training seed 1, against 0.096).
+Run again two days later on the same kind of machine, the benchmark repeated its figures to
+the last digit (0.0965, δ1 0.9045): a machine repeats a run exactly, and the spread comes only
+from arithmetic that differs. One PoseNet pass per pair instead of two, the reverse pose taken as
+the inverse of the forward one (`TrainConfig(pose_passes=1)`, `train --pose-passes 1`;
+Monodepth2's way), took 0.91× the step time but gave seed 1000 0.089 and 0.103 on training seeds
+0 and 1, a mean over three such runs of 0.094 against the recipe's 0.089, so the benchmark keeps
+the release's two passes.
 
 **Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
 than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one

@@ -98,6 +98,9 @@ def _add_train(sub) -> None:
     p.add_argument("--stack-frames", action="store_true", default=None,
                    help="one call of each network per step on the frames stacked, BatchNorm statistics still per frame "
                         "(the separate calls' computation, faster on a CPU; book ch. 9)")
+    p.add_argument("--pose-passes", type=int, choices=(1, 2),
+                   help="PoseNet passes per pair: 2 both ways (default, the release), 1 one way and the reverse pose "
+                        "its inverse (not the release; half PoseNet's work)")
     p.add_argument("--pose-source", choices=("net", "gt"),
                    help="poses of the warps: PoseNet (default) or the true ones (diagnostic: perfect ego-motion)")
     p.set_defaults(func=_train)
@@ -199,6 +202,7 @@ def _train_config(args: argparse.Namespace):
                                   antialias=args.antialias, pose_refine=args.pose_refine,
                                   pose_refine_start=args.pose_refine_start,
                                   pose_refine_stride=args.pose_refine_stride, stack_frames=args.stack_frames,
+                                  pose_passes=args.pose_passes,
                                   data=args.data, data_step=args.data_step, data_fov=args.fov,
                                   workers=args.workers).items()
             if v is not None}
