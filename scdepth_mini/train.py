@@ -110,7 +110,7 @@ class TrainConfig:
         validation.flag("TrainConfig.half_res_decoder", self.half_res_decoder)
         validation.flag("TrainConfig.antialias", self.antialias)
         validation.flag("TrainConfig.stack_frames", self.stack_frames)
-        check_pose_passes("TrainConfig.pose_passes", self.pose_passes)
+        _check_pose_passes("TrainConfig.pose_passes", self.pose_passes)
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:
@@ -202,7 +202,7 @@ class SnippetModel(torch.nn.Module):
                  pose_passes: int = 2):
         super().__init__()
         validation.flag("stack_frames", stack_frames)
-        check_pose_passes("pose_passes", pose_passes)
+        _check_pose_passes("pose_passes", pose_passes)
         self.depth_net, self.pose_net, self.stack_frames = depth_net, pose_net, stack_frames
         self.pose_passes = pose_passes
 
@@ -215,7 +215,7 @@ class SnippetModel(torch.nn.Module):
             return depth_tgt, depths_src, None, None
         poses = [self.pose_net(img_tgt, src) for src in imgs_src]      # T_src_tgt
         if self.pose_passes == 1:
-            return depth_tgt, depths_src, poses, [inverse_pose(as_matrix(P)) for P in poses]
+            return depth_tgt, depths_src, poses, _inverses(poses)
         poses_inv = [self.pose_net(src, img_tgt) for src in imgs_src]  # T_tgt_src (a second pass)
         return depth_tgt, depths_src, poses, poses_inv
 
@@ -234,15 +234,20 @@ class SnippetModel(torch.nn.Module):
         if self.pose_passes == 1:
             with frames_apart(self.pose_net, S):
                 poses = list(self.pose_net(torch.cat([img_tgt] * S), torch.cat(imgs_src)).split(B))
-            return frames[0], frames[1:], poses, [inverse_pose(as_matrix(P)) for P in poses]
+            return frames[0], frames[1:], poses, _inverses(poses)
         with frames_apart(self.pose_net, 2 * S):
             pairs = self.pose_net(torch.cat([img_tgt] * S + imgs_src), torch.cat(imgs_src + [img_tgt] * S)).split(B)
         return frames[0], frames[1:], list(pairs[:S]), list(pairs[S:])
 
 
-def check_pose_passes(name: str, passes) -> None:
-    """``passes`` must be 1 or 2 (PoseNet passes per pair); else a ValueError naming ``name``."""
-    if isinstance(passes, bool) or passes not in (1, 2):
+def _inverses(poses: list) -> list:
+    """T_tgt_src (B,4,4) of each PoseNet pose T_src_tgt (B,6): the one-pass model's reverse poses."""
+    return [inverse_pose(as_matrix(P)) for P in poses]
+
+
+def _check_pose_passes(name: str, passes) -> None:
+    """``passes`` must be the int 1 or 2 (PoseNet passes per pair); else a ValueError naming ``name``."""
+    if isinstance(passes, bool) or not isinstance(passes, int) or passes not in (1, 2):
         raise ValueError(f"{name}: expected 1 (one PoseNet pass per pair, the reverse pose its inverse) "
                          f"or 2 (both ways, the release), got {passes!r}")
 

@@ -360,7 +360,7 @@ def test_one_pose_pass_runs_posenet_once_a_pair_and_inverts_it(stack, tmp_path):
         assert float(pose_cycle(P.detach(), Pi.detach())) < 1e-10
     sum(Pi[:, :3, 3].sum() for Pi in one[3]).backward()  # the reverse poses alone carry gradient to PoseNet
     assert any(p.grad is not None and float(p.grad.abs().sum()) > 0 for p in pose_net.parameters())
-    for bad in (0, 3, True, "1"):
+    for bad in (0, 3, True, "1", 1.0):
         with pytest.raises(ValueError, match=f"pose_passes: expected 1 .* or 2 .*, got {bad!r}"):
             SnippetModel(depth_net, pose_net, pose_passes=bad)
     with pytest.raises(ValueError, match="TrainConfig.pose_passes: expected 1"):
