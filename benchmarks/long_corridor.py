@@ -150,15 +150,16 @@ gave 0.0965, δ1 0.905, scale std 0.038, fitness 0.657, three-video means 0.082 
 means 0.069 / 0.949 in 11.3 minutes at 2.98 steps/s (a slower hour of the same machine). Training
 is chaotic: the two codes' loss histories agree to 3e-6 at step 2 and differ by up to 0.38 by step
 51 (60 steps, two threads), so a run's AbsRel on seed 1000 is one draw from a spread (seven runs of
-this recipe, training seeds 0 and 1: 0.084 … 0.097, mean 0.089, standard deviation 0.005), and single runs cannot separate changes
+this recipe, training seeds 0 and 1: 0.084 … 0.097, mean 0.089, standard deviation 0.005; two more on 2026-12-24,
+training seeds 2 and 3 on one thread, 0.097 and 0.094, three-video means 0.085 and 0.084: nine runs, mean 0.090), and single runs cannot separate changes
 smaller than about 0.01. On one machine a run repeats exactly: rerun on 2026-12-24 (the same code,
 recipe and seed) the benchmark gave 0.0965, δ1 0.9045 again, in 11.33 minutes at 2.974 steps/s.
 Not adopted (2026-12-24): one PoseNet pass per pair, the reverse pose its inverse
 (``--pose-passes 1``, ``TrainConfig.pose_passes``; Monodepth2's way): 0.906x the step time (two
 threads, medians of 54 interleaved steps: 332 against 367 ms), but seed 1000 0.089 / 0.103, δ1
 0.909 / 0.906, three-video means 0.080 / 0.087 (probes, one thread, training seeds 0 / 1; with the
-earlier patched probe's 0.091 a mean of 0.094 over three runs against the recipe's 0.089 over
-seven), and the time it saves would not bring this machine's run under ten minutes either
+earlier patched probe's 0.091 a mean of 0.094 over three runs against the recipe's 0.090 over
+nine: within the spread, not better), and the time it saves would not bring this machine's run under ten minutes either
 (about 10.3). Nor Monodepth's flip post-processing at evaluation (each frame's depth averaged with
 that of its mirror image, mirrored back; patched): the benchmark's networks gave seed 1000 0.0942
 instead of 0.0965, δ1 0.905, three-video means 0.0817 instead of 0.0821.

@@ -810,8 +810,10 @@ the last digit (0.0965, δ1 0.9045): a machine repeats a run exactly, and the sp
 from arithmetic that differs. One PoseNet pass per pair instead of two, the reverse pose taken as
 the inverse of the forward one (`TrainConfig(pose_passes=1)`, `train --pose-passes 1`;
 Monodepth2's way), took 0.91× the step time but gave seed 1000 0.089 and 0.103 on training seeds
-0 and 1, a mean over three such runs of 0.094 against the recipe's 0.089, so the benchmark keeps
-the release's two passes.
+0 and 1, a mean over three such runs of 0.094 against 0.090 over nine runs of the recipe (two more
+of them that day, training seeds 2 and 3: 0.097 and 0.094): within the spread but not better, and
+the time it saves would not bring the run under ten minutes either, so the benchmark keeps the
+release's two passes.
 
 **Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
 than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one
