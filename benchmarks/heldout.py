@@ -51,9 +51,10 @@ def mover_share(pred: np.ndarray, gt: np.ndarray, motion: np.ndarray) -> float:
     return float(on / total)
 
 
-def _frame_ratios(name: str, pred, gt: np.ndarray, motion: np.ndarray, dataset: str):
-    """Per frame, over its valid pixels (crop and caps of ``dataset``): (log(D̂·s/D), D, mover mask)
-    under the paper protocol; pred (N,1,h,w) resized as ``depth_errors`` does, gt and motion (N,H,W)."""
+def frame_ratios(name: str, pred, gt: np.ndarray, motion: np.ndarray, dataset: str):
+    """Per frame, over its valid pixels (crop and caps of ``dataset``): (log(D̂·s/D), D, motion's
+    values) under the paper protocol; pred (N,1,h,w) resized as ``depth_errors`` does, gt (N,H,W),
+    motion (N,H,W): the mover mask, or any per-pixel array (surfaces.surface_split's labels)."""
     from scdepth_mini.metrics.depth import MAX_DEPTH, resize_pred, valid_mask
     if np.ndim(gt) != 3 or np.shape(motion) != np.shape(gt) or len(pred) != len(gt):
         raise ValueError(f"{name}: expected gt (N,H,W), motion of gt's shape and pred (N,1,h,w) with the "
@@ -62,7 +63,7 @@ def _frame_ratios(name: str, pred, gt: np.ndarray, motion: np.ndarray, dataset: 
     pred = resize_pred(torch.as_tensor(pred, dtype=torch.float32), tuple(gt_t.shape[-2:])).numpy()[:, 0]
     valid = valid_mask(gt_t, dataset).numpy()[:, 0]
     for p, g, m, v in zip(pred, gt, motion, valid):
-        yield scaled_log_ratio(p[v], g[v], MAX_DEPTH[dataset]), g[v], m[v].astype(bool)
+        yield scaled_log_ratio(p[v], g[v], MAX_DEPTH[dataset]), g[v], m[v]
 
 
 DEPTH_RANGES = (0.0, 5.0, 10.0, 20.0, 40.0, 80.0)  # metres: the static pixels' depth ranges of error_split
@@ -82,7 +83,7 @@ def error_split(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti"
     regions = [("mover", None)] + [(f"static {a:g}-{b:g} m", (a, b)) for a, b in zip(DEPTH_RANGES, DEPTH_RANGES[1:])]
     sums = {name: np.zeros(4) for name, _ in regions}  # part, pixel fraction (both per frame), log r and |rel| sums
     counts, frames = dict.fromkeys(sums, 0), []
-    for r, g, m in _frame_ratios("error_split", pred, gt, motion, dataset):
+    for r, g, m in frame_ratios("error_split", pred, gt, np.asarray(motion, bool), dataset):
         rel = np.abs(np.expm1(r))
         frames.append({"abs_rel": float(rel.mean()), "mover_pixels": float(m.mean())})
         for name, rng in regions:
@@ -105,7 +106,7 @@ def mover_bias_by_depth(pred, gt: np.ndarray, motion: np.ndarray, dataset: str =
     (per-frame median scale s over all valid pixels, crop and clamp as ``depth_errors``).
     pred (N,1,h,w) tensor or array (resized as ``depth_errors`` does); gt (N,H,W) metres; motion
     (N,H,W) bool. Returns [{"range": (lo, hi), "pixels": count, "log_bias"}] for non-empty ranges."""
-    frames = list(_frame_ratios("mover_bias_by_depth", pred, gt, motion, dataset))
+    frames = list(frame_ratios("mover_bias_by_depth", pred, gt, np.asarray(motion, bool), dataset))
     r, d = (np.concatenate([f[k][f[2]] for f in frames]) for k in (0, 1))
     out = []
     for lo, hi in zip(edges, edges[1:]):

@@ -37,7 +37,8 @@ import time
 import torch
 from figures import previous_figures, previous_meta, write_figures  # benchmarks/figures.py (the script's own folder)
 from heldout import score  # benchmarks/heldout.py: the held-out videos, scored as long_corridor.py scores them
-from long_corridor import RECIPE, recipe_config  # the benchmark's recipe, one version
+from long_corridor import RECIPE, recipe_config, rounded_row  # the benchmark's recipe, one version
+from surfaces import surface_split  # benchmarks/surfaces.py
 
 LAMBDA = 0.85  # Eigen et al.'s scale-invariant weight
 SUPERVISED_LR = 1e-3  # DepthNet's Adam rate for the supervised row (module docstring)
@@ -92,6 +93,14 @@ KINDS = {"supervised": train_supervised,
          "posenet": lambda steps, n: train_self_supervised(steps, n, pose_source="net")}
 
 
+def seed1000_surfaces(depth_net, cfg) -> list:
+    """Held-out seed 1000's AbsRel cut by surface (surfaces.surface_split), as long_corridor records it."""
+    from scdepth_mini.data import images_to_tensor, render_for
+    from scdepth_mini.inference import predict_depths
+    seq = render_for(cfg, 40, 1000)
+    return [rounded_row(r) for r in surface_split(predict_depths(depth_net, images_to_tensor(seq.images)), seq)]
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=RECIPE["steps"])
@@ -106,13 +115,15 @@ def main(argv=None) -> None:
     runs = [(kind, n) for kind in args.kinds for n in args.train_sequences]
     figures = {k: v for k, v in previous_figures("supervised_bound").items()
                if same_budget and not k.startswith(tuple(f"{kind} {n} layouts " for kind, n in runs))}
+    details = previous_meta("supervised_bound").get("details", {}) if same_budget else {}
     for kind, n in runs:
         net, cfg, minutes = KINDS[kind](args.steps, n)
         row = {**score(net, cfg, args.eval_videos), "minutes": minutes}
         print(f"{kind}, {n} training layout(s): " + "  ".join(f"{k} {v:.4f}" for k, v in row.items()), flush=True)
         figures.update({f"{kind} {n} layouts {k}": round(v, 4) for k, v in row.items()})
+        details[f"{kind} {n} layouts seed1000_surfaces"] = seed1000_surfaces(net, cfg)
     figures["_meta"] = {"title": "Bounds: corridor benchmark recipe's DepthNet on GT depth (supervised), with GT poses or "
-                                 f"with PoseNet (self-supervised), {budget}"}
+                                 f"with PoseNet (self-supervised), {budget}", "details": details}
     write_figures("supervised_bound", figures)
 
 

@@ -63,14 +63,19 @@ def test_bound_partial_rerun_keeps_other_rows_of_the_same_budget(tmp_path, monke
     value = {"supervised": 0.1, "gt poses": 0.2, "posenet": 0.3}
     monkeypatch.setattr(bound, "KINDS", {k: (lambda k: lambda steps, n: (value[k] * n, None, 1.0))(k) for k in value})
     monkeypatch.setattr(bound, "score", lambda net, cfg, videos: {"abs_rel": net})
+    monkeypatch.setattr(bound, "seed1000_surfaces", lambda net, cfg: [{"surface": "road", "abs_rel": net}])
     read = lambda: json.loads((tmp_path / "supervised_bound.json").read_text())
     bound.main(["--kinds", "supervised", "posenet", "--train-sequences", "1"])
     value["posenet"] = 0.4
     bound.main(["--kinds", "posenet", "--train-sequences", "1", "10"])
     rows = {k: v for k, v in read().items() if k.endswith("abs_rel")}
     assert rows == {"supervised 1 layouts abs_rel": 0.1, "posenet 1 layouts abs_rel": 0.4, "posenet 10 layouts abs_rel": 4.0}
+    surfaces = {k: v[0]["abs_rel"] for k, v in read()["_meta"]["details"].items()}  # kept and replaced alike
+    assert surfaces == {"supervised 1 layouts seed1000_surfaces": 0.1, "posenet 1 layouts seed1000_surfaces": 0.4,
+                        "posenet 10 layouts seed1000_surfaces": 4.0}
     bound.main(["--steps", "10", "--kinds", "gt poses", "--train-sequences", "1"])
     assert {k for k in read() if k.endswith("abs_rel")} == {"gt poses 1 layouts abs_rel"}
+    assert list(read()["_meta"]["details"]) == ["gt poses 1 layouts seed1000_surfaces"]
     assert read()["_meta"]["title"].endswith("10 steps at 96x320, means over 3 held-out videos")
 
 
@@ -211,3 +216,61 @@ def test_mover_bias_by_depth_reads_a_planted_factor_per_range():
     assert [r["log_bias"] for r in rows] == pytest.approx([math.log(2.0), math.log(0.5)], abs=1e-4)  # float32 arithmetic
     with pytest.raises(ValueError, match="motion of gt's shape"):
         heldout.mover_bias_by_depth(torch.from_numpy(pred)[:, None], gt, motion[:, :10])
+
+
+def test_surface_labels_name_what_each_ray_hits():
+    import surfaces
+    from scdepth_mini.data import render_sequence
+    from scdepth_mini.data.scenes import RING_CENTRE_XZ, RING_RADIUS, ROAD_Y, SKY_Y, WALL_ELL
+    seq = render_sequence("corridor", 3, 32, 96, seed=2)  # a layout with all seven surfaces in view
+    lab = surfaces.surface_labels(seq)
+    assert lab.shape == seq.depths.shape and lab.dtype == np.int8
+    assert np.array_equal(lab == surfaces.SURFACES.index("mover"), seq.motion_masks)
+    # independent check: the world height of each pixel's 3-D point (z-depth along K^-1 [u, v, 1])
+    u, v = np.meshgrid(np.arange(96), np.arange(32))
+    rays = np.stack([(u - seq.K[0, 2]) / seq.K[0, 0], (v - seq.K[1, 2]) / seq.K[1, 1], np.ones(u.shape)], -1)
+    p_w = np.stack([(rays * d[..., None]) @ T[:3, :3].T + T[:3, 3] for d, T in zip(seq.depths, seq.T_w_c)])
+    radius = np.hypot(p_w[..., 0] - RING_CENTRE_XZ[0], p_w[..., 2] - RING_CENTRE_XZ[1])
+    for name, coord, value in (("road", p_w[..., 1], ROAD_Y), ("sky", p_w[..., 1], SKY_Y),
+                               ("right wall", radius, RING_RADIUS - WALL_ELL), ("left wall", radius, RING_RADIUS + WALL_ELL)):
+        sel = lab == surfaces.SURFACES.index(name)
+        assert sel.any() and np.allclose(coord[sel], value, rtol=1e-4, atol=1e-3), name
+    assert set(np.unique(lab)) == set(range(len(surfaces.SURFACES)))
+    height = ROAD_Y - p_w[..., 1]  # metres above the road (y is down)
+    assert height[lab == surfaces.SURFACES.index("parked car")].max() < 1.61  # parked cars are at most 1.6 m high
+    assert height[lab == surfaces.SURFACES.index("building")].max() > 3.0  # buildings at least 3 m
+    with pytest.raises(ValueError, match="expected a corridor Sequence"):
+        surfaces.surface_labels(render_sequence("room", 1, 32, 32, seed=0))
+
+
+def test_surface_split_parts_add_up_and_sit_on_their_surface():
+    import surfaces
+    from scdepth_mini.metrics import depth_errors
+    from scdepth_mini.data import render_sequence
+    seq = render_sequence("corridor", 2, 64, 224, seed=4)
+    lab = surfaces.surface_labels(seq)
+    road = lab == surfaces.SURFACES.index("road")
+    pred = seq.depths.copy()
+    pred[road] *= 1.2  # only the road wrong, everything else exact
+    rows = {r["surface"]: r for r in surfaces.surface_split(torch.from_numpy(pred)[:, None], seq, lab)}
+    expected = float(depth_errors(torch.from_numpy(seq.depths)[:, None], torch.from_numpy(pred)[:, None]).abs_rel)
+    assert sum(r["part"] for r in rows.values()) == pytest.approx(expected, rel=1e-6)
+    assert sum(r["pixels"] for r in rows.values()) == pytest.approx(1.0, rel=1e-9)
+    # the median scale moves every pixel alike, so the exact surfaces share one error and bias
+    others = [r for name, r in rows.items() if name != "road"]
+    assert all(r["log_bias"] == pytest.approx(others[0]["log_bias"], abs=1e-3) for r in others)
+    assert rows["road"]["log_bias"] - others[0]["log_bias"] == pytest.approx(math.log(1.2), abs=1e-3)
+    assert surfaces.surface_split(torch.from_numpy(seq.depths)[:, None], seq, lab)[0]["abs_rel"] < 1e-3
+
+
+def test_depth_floor_share_counts_the_pixels_at_depthnets_least_depth():
+    import surfaces
+    from scdepth_mini.models.depth_net import disp_to_depth
+    floor = float(disp_to_depth(torch.tensor(1.0)))  # sigmoid at 1: the largest disparity
+    pred = torch.full((1, 1, 4, 4), 2.0)
+    pred[0, 0, 0, :2] = floor
+    mask = np.zeros((1, 4, 4), bool)
+    mask[0, 0] = True  # 4 pixels, 2 of them at the floor
+    assert surfaces.depth_floor_share(pred, mask) == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="of one size"):
+        surfaces.depth_floor_share(pred, mask[:, :2])

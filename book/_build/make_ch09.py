@@ -491,16 +491,20 @@ the budget allow the issue's target of 0.08 when the depth is given; what is mis
 the photometric error does not teach in that many steps, about 0.05 on this video (with true
 poses the oncoming car carries a fifth of the three videos' error).
 
-Rerun at the benchmark's own recipe (2026-12-24: 96×320, 20 layouts, 2000 steps, one run of
-each rung, printed below), the ladder read, as three-video means, PoseNet 0.082 → true poses
-0.078 → true depth 0.056, and on seed 1000 0.0965 → 0.090 → 0.063. Perfect poses bought
-0.004 to 0.007, about one standard deviation of the run-to-run spread (next section), and
-even with them seed 1000 stayed above the issue's 0.08 (two more true-pose runs, training seeds
-1 and 2 on one thread: 0.084 and 0.087, three-video means 0.073 and 0.077); learning from the photometric error
-instead of the true depth cost 0.022 on the means and 0.027 on seed 1000, most of it on
-surfaces beyond 10 m and on the oncoming car. So no better pose estimate, PoseNet's or the
-refinement's, can close the gap to 0.08: only what the photometric loss teaches about far,
-low-parallax surfaces and about the car can, and for the car it teaches the wrong depth.
+Rerun at the benchmark's own recipe (96×320, 20 layouts, 2000 steps, one run of each rung;
+2026-12-24, twice on two machines), the ladder read, as three-video means, PoseNet 0.082 → true
+poses 0.078 → true depth 0.056 and on seed 1000 0.0965 → 0.090 → 0.063 on the first machine; on
+the second, whose figures are printed below, 0.078 → 0.079 → 0.063 and 0.090 → 0.092 → 0.066 (a
+machine repeats a run exactly, another machine draws again: the PoseNet rung there matched the
+benchmark's own run to the last digit). Perfect poses bought 0.004 to 0.007 on the first
+machine and nothing on the second, within the run-to-run spread (next section) either way,
+and seed 1000 stayed above the issue's 0.08 in all five true-pose runs (two more, training
+seeds 1 and 2 on one thread: 0.084 and 0.087, three-video means 0.073 and 0.077; one from seed 0
+on one thread: 0.092). Learning from the photometric error instead of the true depth cost
+0.015 to 0.026 on the means and 0.024 to 0.034 on seed 1000, about half of it on the building
+façades and half on the oncoming car (the split by surface, further down). So no better pose
+estimate, PoseNet's or the refinement's, can close the gap to 0.08: only what the photometric
+loss teaches about the façades and about the car can, and for the car it teaches the wrong depth.
 
 How much the held-out figure depends on the video: in 40 frames (24 m of driving) the
 oncoming car passes the camera in about half the frames and fills a few per cent of the
@@ -813,7 +817,10 @@ Monodepth2's way), took 0.91× the step time but gave seed 1000 0.089 and 0.103 
 0 and 1, a mean over three such runs of 0.094 against 0.090 over nine runs of the recipe (two more
 of them that day, training seeds 2 and 3: 0.097 and 0.094): within the spread but not better, and
 the time it saves would not bring the run under ten minutes either, so the benchmark keeps the
-release's two passes.
+release's two passes. Later that day, on a faster machine (3.98 training steps/s against
+2.97), the same code, recipe and seed gave 0.0897, δ1 0.910, in 8.5 minutes, inside the ten-minute
+budget: another draw (the figures printed at the top of this section), and with a one-thread run
+of training seed 0 beside it (0.088) eleven runs of the recipe with a mean of 0.090.
 
 **Where δ1 is lost, and where the scale settles.** δ1 counts pixels, so it is the pixels more
 than 25 % off that keep it low. For the 96×320 pyramid recipe (800 steps, training seed 0, one
@@ -1083,6 +1090,81 @@ else:
 """)
 
 md("""
+### By surface: where self-supervision loses against the true depth
+
+Depth ranges mix surfaces that behave differently, so the benchmarks also cut seed 1000's AbsRel
+by *what each pixel shows* (`benchmarks/surfaces.py`: the rays of the rendered video are cast
+again and each pixel named by the primitive it hits: road, sky, right (inner) or left (outer)
+wall, building, parked car, the moving car; the parts add up to the AbsRel, as above). The cell
+below sets the benchmark's own run beside the ladder's rungs trained on the true depth and
+with the true poses, when their records hold the split.
+
+In the records printed below (2026-12-24, two threads, one machine: seed 1000's AbsRel 0.090
+with PoseNet, 0.092 with the true poses, 0.066 trained on the true depth) the two
+self-supervised runs look alike. On the **road**, 42 % of the valid pixels, self-supervision is
+about as good as the true depth (own AbsRel 0.046 with PoseNet, 0.049 with the true poses, 0.044
+supervised). It loses on the **building façades**, a third of the pixels (0.094 and 0.095 against
+0.059; in probes the same at every distance, 5 to 10 m as much as beyond 40 m), and on the
+**moving car**, 7 % of the pixels (0.34 and 0.33 against 0.20; that part alone is 0.024 of the
+0.090, and the car's log bias is −0.15, too near, where supervision puts it +0.15). Between them
+they hold the gap to supervision: the façades 0.011, the car 0.010, the walls 0.002, the road 0.001.
+About a third of the car's pixels sit at DepthNet's least depth, 1/10.01 units (printed below; in
+probes 33 % with PoseNet, 43 % with the true poses): both kinds of run learn about 37 m per unit,
+so nothing nearer than 3.7 m can be predicted, while the car comes closer than 3 m. (A wider
+disparity range did not help, section above: freed from the floor, the car's pixels go to the
+loss's own minimum, $c/(c+v)$ of their depth, which is as wrong.)
+
+That also corrects the reading of the error map in *PoseNet's direction* above. The left façades
+too far and the right ones too near are there **with the true poses** as well (probes, one
+thread, training seed 0, 2026-12-24: mean log bias on the buildings in the left third of the image +0.04 to +0.06, in the right third −0.03 to −0.10),
+and a milder version even in the network trained on the true depth (+0.01 to +0.04, −0.05 to
+−0.09): part of it is this layout, which all three networks generalise to in the same
+direction, and the rest is what the photometric loss teaches, not (only) PoseNet's misplaced
+focus of expansion. The refinement's gain (0.092 → 0.088 on that seed) is real, but it is not
+evidence for that explanation. Two probes aimed at the façades did not help (one thread,
+training seeds 0 / 1, against the recipe's 0.088 / 0.096): no horizontal flip in the augmentation
+(the corridor always turns right, with the oncoming lane on the left; flipping makes half of
+the training videos mirror worlds) 0.086 / 0.103, three-video means 0.086 / 0.091 (the recipe's
+0.079 / 0.084); and a **second-order** edge-aware smoothness on the mean-normalised disparity
+instead of the release's first-order one on depth (zero on any plane, and this scene is built
+of planes, boxes and two gently curved walls, so it should not flatten a façade seen at a slant) 0.094 / 0.102, three-video
+0.080 / 0.089. Nor did training at 128×416 with four pyramid scales for 1200 steps (about the
+recipe's time): 0.101 / 0.112.
+""")
+
+code("""
+bounds = results.get("supervised_bound", {}).get("details", {})
+rungs = {"trained on the true depth": bounds.get("supervised 20 layouts seed1000_surfaces"),
+         "true poses": bounds.get("gt poses 20 layouts seed1000_surfaces"),
+         "PoseNet (the benchmark's run)": details.get("seed1000_surfaces")}
+rungs = {name: rows for name, rows in rungs.items() if rows}
+if rungs:
+    names = [r["surface"] for r in next(iter(rungs.values()))]
+    fig, axes = plt.subplots(1, 2, figsize=(13, 3.6))
+    for i, (rung, rows) in enumerate(rungs.items()):
+        by = {r["surface"]: r for r in rows}
+        x = np.arange(len(names)) + (i - (len(rungs) - 1) / 2) * 0.27
+        axes[0].bar(x, [by[n]["part"] if n in by else 0 for n in names], 0.27, label=rung)
+        axes[1].bar(x, [by[n]["abs_rel"] if n in by else 0 for n in names], 0.27, label=rung)
+    for ax, ylabel in zip(axes, ("part of seed 1000's AbsRel", "the surface's own AbsRel")):
+        ax.set_xticks(range(len(names)), names, rotation=20)
+        ax.set(ylabel=ylabel)
+    axes[0].legend(fontsize=8)
+    plt.tight_layout()
+    plt.show()
+    print(f"{'':<38}" + "".join(f"{n:>12}" for n in names))
+    for rung, rows in rungs.items():
+        by = {r["surface"]: r for r in rows}
+        print(f"{rung + ', part':<38}" + "".join(f"{by[n]['part']:12.4f}" if n in by else f"{'':>12}" for n in names))
+        print(f"{'  log bias':<38}" + "".join(f"{by[n]['log_bias']:+12.3f}" if n in by else f"{'':>12}" for n in names))
+    if "car_at_depth_floor" in details:
+        print(f"the benchmark's run put {details['car_at_depth_floor']:.0%} of the car's pixels at DepthNet's least depth")
+else:
+    print("no surface split in benchmarks/results.json yet (run benchmarks/long_corridor.py and "
+          "benchmarks/long_supervised_bound.py)")
+""")
+
+md("""
 > **Paper vs released code — evaluation**
 >
 > * **Two depth-metric scripts:** the release's `eval_depth.py` (published tables;
@@ -1105,8 +1187,9 @@ md("""
   crop, caps, resize and clamp order are part of the number.
 * Per-image scaling hides scale drift; the per-frame ratios and the Table 5 registration
   fitness expose it.
-* The corridor benchmark's remaining error sits on the oncoming car and on far static
-  surfaces with little parallax. Near the camera the photometric loss's basin is a few per
+* The corridor benchmark's remaining error sits on the oncoming car and on the building
+  façades (by surface, the road is learned as well as from the true depth), far surfaces with
+  little parallax the hardest. Near the camera the photometric loss's basin is a few per
   cent of the depth wide, so the car stays too far; compared on downsampled images the basin
   widens, and the loss's own minimum for an oncoming car, 0.6× its depth, wins instead.
   More pixels give the far surfaces more parallax; at 96×320 three loss scales compared on
