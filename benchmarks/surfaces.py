@@ -55,7 +55,7 @@ def surface_split(pred, seq, labels: "np.ndarray | None" = None, dataset: str = 
     :func:`surface_labels` (computed when None). Returns, for each surface with valid pixels,
     {"surface", "pixels" (its fraction of the valid pixels), "part" (its share of the AbsRel, a mean
     over frames of its |rel| sum / the frame's valid pixels), "abs_rel" (its own mean |rel|),
-    "log_bias" (its mean log(D̂·s/D); > 0: too far), "a1_fail" (its fraction beyond δ < 1.25)}.
+    "log_bias" (its mean log(D̂·s/D); > 0: too far), "a1_fail" (its fraction failing δ < 1.25)}.
     """
     from heldout import frame_ratios  # benchmarks/heldout.py: the protocol's per-frame ratios, one version
     labels = surface_labels(seq) if labels is None else labels
@@ -74,8 +74,8 @@ def surface_split(pred, seq, labels: "np.ndarray | None" = None, dataset: str = 
 
 
 def depth_floor_share(pred, mask: np.ndarray) -> float:
-    """Fraction of the pixels in ``mask`` (N,H,W) bool where DepthNet's depth ``pred`` (N,1,H,W),
-    same size) sits at its least value 1/(α+β) (within 0.1 %): pixels it cannot bring nearer."""
+    """Fraction of the pixels in ``mask`` (N,H,W) bool where DepthNet's depth ``pred`` (N,1,H,W) of
+    the mask's size sits at its least value 1/(α+β) (within 0.1 %): pixels it cannot bring nearer."""
     import torch
     from scdepth_mini.models.depth_net import DISP_ALPHA, DISP_BETA
     pred = torch.as_tensor(pred)[:, 0].numpy()
