@@ -1129,7 +1129,10 @@ the training videos mirror worlds) 0.086 / 0.103, three-video means 0.086 / 0.09
 instead of the release's first-order one on depth (zero on any plane, and this scene is built
 of planes, boxes and two gently curved walls, so it should not flatten a façade seen at a slant) 0.094 / 0.102, three-video
 0.080 / 0.089. Nor did training at 128×416 with four pyramid scales for 1200 steps (about the
-recipe's time): 0.101 / 0.112.
+recipe's time): 0.101 / 0.112. SSIM over 5×5 windows instead of 3×3 (both terms of Eq. 3;
+patched, the same probes) gave 0.088 / 0.094 and three-video means 0.078 / 0.084, within the
+spread of the recipe's own 0.088 / 0.096 and 0.079 / 0.084, with δ1 lower on both seeds (0.907
+/ 0.897 against 0.916 / 0.904).
 """)
 
 code("""
