@@ -56,9 +56,7 @@ def frame_ratios(name: str, pred, gt: np.ndarray, motion: np.ndarray, dataset: s
     values) under the paper protocol; pred (N,1,h,w) resized as ``depth_errors`` does, gt (N,H,W),
     motion (N,H,W): the mover mask, or any per-pixel array (surfaces.surface_split's labels)."""
     from scdepth_mini.metrics.depth import MAX_DEPTH, resize_pred, valid_mask
-    if np.ndim(gt) != 3 or np.shape(motion) != np.shape(gt) or len(pred) != len(gt):
-        raise ValueError(f"{name}: expected gt (N,H,W), motion of gt's shape and pred (N,1,h,w) with the "
-                         f"same N, got gt {np.shape(gt)}, motion {np.shape(motion)}, pred {tuple(np.shape(pred))}")
+    _check_shapes(name, pred, gt, motion)
     gt_t = torch.as_tensor(gt, dtype=torch.float32)[:, None]
     pred = resize_pred(torch.as_tensor(pred, dtype=torch.float32), tuple(gt_t.shape[-2:])).numpy()[:, 0]
     valid = valid_mask(gt_t, dataset).numpy()[:, 0]
@@ -66,35 +64,60 @@ def frame_ratios(name: str, pred, gt: np.ndarray, motion: np.ndarray, dataset: s
         yield scaled_log_ratio(p[v], g[v], MAX_DEPTH[dataset]), g[v], m[v]
 
 
+def _check_shapes(name: str, pred, gt, motion) -> None:
+    """gt (N,H,W), motion of gt's shape, pred (N,1,h,w) with the same N; else a ValueError naming ``name``."""
+    if np.ndim(gt) != 3 or np.shape(motion) != np.shape(gt) or len(pred) != len(gt):
+        raise ValueError(f"{name}: expected gt (N,H,W), motion of gt's shape and pred (N,1,h,w) with the "
+                         f"same N, got gt {np.shape(gt)}, motion {np.shape(motion)}, pred {tuple(np.shape(pred))}")
+
+
 DEPTH_RANGES = (0.0, 5.0, 10.0, 20.0, 40.0, 80.0)  # metres: the static pixels' depth ranges of error_split
 
 
+def region_split(name: str, pred, gt: np.ndarray, regions: np.ndarray, names, dataset: str = "kitti"):
+    """One video's paper-protocol AbsRel (per-frame median scaling) cut by region: parts that add up to it.
+
+    pred: (N,1,h,w) predicted depth (resized as ``depth_errors`` does); gt: (N,H,W) metres;
+    regions: (N,H,W) ints, each pixel's index into ``names``. AbsRel is a mean over frames of
+    per-frame means, so a region's part is the mean over frames of (its |rel| sum / the frame's
+    valid pixels). Returns (frames, parts): frames [(the frame's AbsRel, each region's fraction of
+    its valid pixels (len(names),))]; parts, one per name, {"region", "part", "pixels" (its mean
+    fraction of the valid pixels), "abs_rel" (its own mean |rel|), "log_bias" (its mean
+    log(D̂·s/D); > 0: too far), "a1_fail" (its fraction failing δ < 1.25)}. ``name`` names the
+    caller in errors.
+    """
+    k = len(names)
+    sums, counts, frames = np.zeros((5, k)), np.zeros(k), []  # part, pixels, |rel|, log r, δ1 failures
+    for r, _, lab in frame_ratios(name, pred, gt, regions, dataset):
+        lab = lab.astype(np.intp)
+        rel, n_pix = np.abs(np.expm1(r)), np.bincount(lab, minlength=k)
+        rel_sum = np.bincount(lab, rel, k)
+        sums += (rel_sum / rel.size, n_pix / rel.size, rel_sum, np.bincount(lab, r, k),
+                 np.bincount(lab, np.abs(r) > np.log(1.25), k))
+        counts += n_pix
+        frames.append((float(rel.mean()), n_pix / rel.size))
+    n, c = len(frames), np.maximum(counts, 1)
+    parts = [{"region": names[i], "part": float(sums[0, i] / n), "pixels": float(sums[1, i] / n),
+              "abs_rel": float(sums[2, i] / c[i]), "log_bias": float(sums[3, i] / c[i]),
+              "a1_fail": float(sums[4, i] / c[i])} for i in range(k)]
+    return frames, parts
+
+
 def error_split(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti") -> dict:
-    """One video's paper-protocol AbsRel (per-frame median scaling) cut into parts that add up to it.
+    """One video's paper-protocol AbsRel cut into the mover and static depth ranges (:func:`region_split`).
 
     pred: (N,1,h,w) predicted depth (tensor, any size: resized as ``depth_errors`` does);
-    gt: (N,H,W) metres; motion: (N,H,W) bool, the mover's pixels. AbsRel is a mean over frames
-    of per-frame means, so a region's part is the mean over frames of (its |rel| sum / the frame's
-    valid pixels). Returns {"abs_rel", "frames": [{"abs_rel", "mover_pixels"}], "parts": [{"region",
-    "part", "pixels", "abs_rel", "log_bias"}]}: the mover, then static pixels by ``DEPTH_RANGES``;
-    pixels = the region's fraction of valid pixels, abs_rel its own mean |rel|, log_bias its mean
-    log(D̂·s/D) (> 0: predicted too far).
+    gt: (N,H,W) metres; motion: (N,H,W) bool, the mover's pixels. Returns {"abs_rel", "frames":
+    [{"abs_rel", "mover_pixels"}], "parts": region_split's parts}: the mover, then static pixels by
+    ``DEPTH_RANGES``.
     """
-    regions = [("mover", None)] + [(f"static {a:g}-{b:g} m", (a, b)) for a, b in zip(DEPTH_RANGES, DEPTH_RANGES[1:])]
-    sums = {name: np.zeros(4) for name, _ in regions}  # part, pixel fraction (both per frame), log r and |rel| sums
-    counts, frames = dict.fromkeys(sums, 0), []
-    for r, g, m in frame_ratios("error_split", pred, gt, np.asarray(motion, bool), dataset):
-        rel = np.abs(np.expm1(r))
-        frames.append({"abs_rel": float(rel.mean()), "mover_pixels": float(m.mean())})
-        for name, rng in regions:
-            sel = m if rng is None else ~m & (g >= rng[0]) & (g < rng[1])
-            sums[name] += (rel[sel].sum() / rel.size, sel.mean(), r[sel].sum(), rel[sel].sum())
-            counts[name] += int(sel.sum())
-    n = len(frames)
-    parts = [{"region": name, "part": float(sums[name][0] / n), "pixels": float(sums[name][1] / n),
-              "abs_rel": float(sums[name][3] / max(counts[name], 1)),
-              "log_bias": float(sums[name][2] / max(counts[name], 1))} for name, _ in regions]
-    return {"abs_rel": float(np.mean([f["abs_rel"] for f in frames])), "frames": frames, "parts": parts}
+    names = ["mover"] + [f"static {a:g}-{b:g} m" for a, b in zip(DEPTH_RANGES, DEPTH_RANGES[1:])]
+    _check_shapes("error_split", pred, gt, motion)  # before the ids below broadcast them
+    ranges = np.minimum(np.searchsorted(DEPTH_RANGES[1:], gt, side="right"), len(names) - 2)  # [a, b) → its index
+    frames, parts = region_split("error_split", pred, gt, np.where(np.asarray(motion, bool), 0, 1 + ranges), names,
+                                 dataset)
+    return {"abs_rel": float(np.mean([f[0] for f in frames])),
+            "frames": [{"abs_rel": a, "mover_pixels": float(fractions[0])} for a, fractions in frames], "parts": parts}
 
 
 MOVER_DEPTHS = (0.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 80.0)  # metres: mover_bias_by_depth's ranges

@@ -57,20 +57,10 @@ def surface_split(pred, seq, labels: "np.ndarray | None" = None, dataset: str = 
     over frames of its |rel| sum / the frame's valid pixels), "abs_rel" (its own mean |rel|),
     "log_bias" (its mean log(D̂·s/D); > 0: too far), "a1_fail" (its fraction failing δ < 1.25)}.
     """
-    from heldout import frame_ratios  # benchmarks/heldout.py: the protocol's per-frame ratios, one version
+    from heldout import region_split  # benchmarks/heldout.py: the split by depth range is the same sum
     labels = surface_labels(seq) if labels is None else labels
-    sums = np.zeros((len(SURFACES), 5))  # part, pixel fraction (per frame), |rel| sum, log r sum, δ1 failures
-    counts, frames = np.zeros(len(SURFACES)), 0
-    for r, _, lab in frame_ratios("surface_split", pred, seq.depths, labels, dataset):
-        rel, frames = np.abs(np.expm1(r)), frames + 1
-        for k in np.unique(lab):
-            sel = lab == k
-            sums[k] += (rel[sel].sum() / rel.size, sel.mean(), rel[sel].sum(), r[sel].sum(),
-                        (np.abs(r[sel]) > np.log(1.25)).sum())
-            counts[k] += sel.sum()
-    return [{"surface": name, "pixels": float(sums[k, 1] / frames), "part": float(sums[k, 0] / frames),
-             "abs_rel": float(sums[k, 2] / counts[k]), "log_bias": float(sums[k, 3] / counts[k]),
-             "a1_fail": float(sums[k, 4] / counts[k])} for k, name in enumerate(SURFACES) if counts[k]]
+    _, parts = region_split("surface_split", pred, seq.depths, labels, SURFACES, dataset)
+    return [{"surface": p.pop("region"), **p} for p in parts if p["pixels"] > 0]
 
 
 def depth_floor_share(pred, mask: np.ndarray) -> float:
