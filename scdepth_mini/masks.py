@@ -1,16 +1,20 @@
-"""The two masks of SC-Depth (layer 1: imports only ``validate``).
+"""The two masks of SC-Depth (layer 1: imports ``validate`` and ``geometry``).
 
 * Self-discovered mask M_s = 1 − D_diff (Eq. 7): soft weights in [0, 1] that are low where
   the two depth maps disagree (moving objects, occlusions).
 * Auto-mask M_a (Eq. 8, from Monodepth2): keeps a pixel only when warping explains it
   better than not moving at all, which removes static-camera frames and objects that move
   with the camera.
+
+And one that is NOT in the paper: the floating mask (:func:`floating_mask`), which drops
+the pixels of an object predicted nearer than the ground beneath it, the signature of a car
+driving towards the camera (the loss's own minimum puts it at c/(c+v) of its depth).
 """
 from __future__ import annotations
 
 import torch
 
-from scdepth_mini import validate
+from scdepth_mini import geometry, validate
 
 
 def self_discovered_mask(diff_depth: torch.Tensor) -> torch.Tensor:
@@ -38,3 +42,28 @@ def auto_mask(img_tgt: torch.Tensor, img_src: torch.Tensor, img_warped: torch.Te
     warp_err = (img_tgt - img_warped).abs().clamp(0, 1).mean(1, keepdim=True)
     identity_err = (img_tgt - img_src).abs().mean(1, keepdim=True)
     return (warp_err < identity_err).to(img_tgt.dtype)
+
+
+def floating_mask(depth: torch.Tensor, K: torch.Tensor, margin: float) -> torch.Tensor:
+    """(B,1,H,W) float in {0, 1}: 0 where a pixel below the horizon "floats", else 1 (NOT in the paper).
+
+    A pixel floats when it lies below the horizon row (y > c_y of its image's K) and its depth is
+    nearer, by more than ``margin`` in log depth, than the farthest pixel beneath it in its column.
+    With an upright camera, nothing standing on the ground does that below the horizon (the ground
+    recedes upwards, upright faces keep their depth, tops of objects recede), so static streets give
+    none; an object the loss puts too near (an oncoming car at c/(c+v) of its depth) floats above the
+    road at its foot. Overhangs lower than the camera (a table, a truck's bed) also float.
+
+    Args: depth (B,1,H,W) > 0, the frame's predicted depth; K (B,3,3) or (3,3) its intrinsics at
+        that size (pixels); margin > 0 (0.15: 16 % nearer). No gradient flows through the mask.
+    """
+    sizes = validate.tensor("depth", depth, ("B", 1, "H", "W"))
+    K = geometry.intrinsics(K, sizes["B"])  # (B,3,3)
+    validate.positive_number("margin", margin, " (log depth)")
+    log_d = depth.detach().clamp(min=1e-12).log()
+    farthest = torch.cummax(log_d.flip(2), dim=2).values.flip(2)  # over this row and every row beneath
+    beneath = torch.cat([farthest[:, :, 1:], torch.full_like(farthest[:, :, :1], -torch.inf)], 2)
+    cy = K[:, 1, 2].to(depth.dtype).reshape(-1, 1, 1, 1)
+    rows = torch.arange(sizes["H"], device=depth.device, dtype=depth.dtype).reshape(1, 1, -1, 1)
+    floats = (log_d < beneath - margin) & (rows > cy)
+    return (~floats).to(depth.dtype)

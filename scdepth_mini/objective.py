@@ -39,6 +39,7 @@ class LossConfig:
     profile: str = "clean"        # "clean" or "official" (DESIGN.md's profile table)
     min_valid: "float | None" = None  # masked-mean guard; None = 0 (clean) / 10000 (official)
     w_pose_cycle: float = 0.0     # NOT in the paper: weight of the pose-cycle term (0 = off)
+    floating_margin: "float | None" = None  # NOT in the paper: drop floating pixels (masks.floating_mask; None = off)
 
     def __post_init__(self):
         for name in ("w_photo", "w_smooth", "w_geometry", "ssim_weight", "w_pose_cycle"):
@@ -52,6 +53,8 @@ class LossConfig:
         validate.choice("LossConfig.profile", self.profile, geometry.PROFILES)
         if not isinstance(self.num_scales, int) or self.num_scales < 1:
             raise ValueError(f"LossConfig.num_scales: expected an int ≥ 1, got {self.num_scales!r}")
+        if self.floating_margin is not None:
+            validate.positive_number("LossConfig.floating_margin", self.floating_margin, " or None (off)")
 
     @classmethod
     def official(cls, **overrides) -> "LossConfig":
@@ -168,6 +171,8 @@ def stacked_pairs(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch
     w = warp.inverse_warp(img_src, depth_tgt, T_src_tgt, K, depth_src, cfg.padding_mode, cfg.profile)
     diff_depth = losses.depth_inconsistency(w.depth_computed, w.depth_sampled)
     valid = _with_content(w, content_tgt, content_src, cfg)
+    if cfg.floating_margin is not None:  # NOT in the paper: the target's floating pixels leave the loss
+        valid = valid * masks.floating_mask(depth_tgt, K, cfg.floating_margin)
     mask, a_mask = valid, None
     if cfg.use_auto_mask:
         a_mask = masks.auto_mask(img_tgt, img_src, w.img)

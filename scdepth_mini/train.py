@@ -77,6 +77,7 @@ class TrainConfig:
     pose_refine: int = 0             # NOT the release: Gauss-Newton steps on each PoseNet pose before the loss (0: off)
     pose_refine_start: int = 300     # the first step that refines (DepthNet's depth roughly right by then)
     pose_refine_stride: int = 1      # the refinement fits every s-th pixel along each axis (about s² times cheaper)
+    floating_start: int = 500        # the first step whose loss drops floating pixels (when loss.floating_margin is set)
     stack_frames: bool = False       # one call of each network a step, inputs stacked, BatchNorm per frame (faster)
     pose_passes: int = 2             # PoseNet passes a pair: 2 both ways (the release); 1 (NOT the release) T_tgt_src = T_src_tgt⁻¹
     seed: int = 0
@@ -94,7 +95,8 @@ class TrainConfig:
             if not isinstance(value, int) or value < 64 or value % 32:
                 raise ValueError(f"TrainConfig.{name}: expected a multiple of 32 (≥ 64), got {value!r}")
         counts = {"train_frames": 1, "train_sequences": 1, "val_frames": 1, "batch_size": 1, "steps": 1, "offset": 1,
-                  "pose_refine": 0, "pose_refine_start": 0, "pose_refine_stride": 1}  # field: its least value
+                  "pose_refine": 0, "pose_refine_start": 0, "pose_refine_stride": 1,
+                  "floating_start": 0}  # field: its least value
         for name, least in counts.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
@@ -264,12 +266,14 @@ def build_optimizer(cfg: TrainConfig, depth_net: DepthNet, pose_net: PoseNet) ->
     return torch.optim.Adam(groups, lr=cfg.lr, betas=(0.9, 0.999), fused=fused or None)
 
 
-def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False):
+def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False, floating: bool = True):
     """Eq. 1's terms (:class:`~scdepth_mini.objective.LossTerms`) of a collated batch: images
     normalised, ``model`` (a SnippetModel) run on target and sources, the poses PoseNet's or,
     with ``pose_source="gt"``, the snippets' true T_src_tgt (B,S,4,4), scaled, and its inverse.
     ``refine``: PoseNet's poses refined first (``cfg.pose_refine`` Gauss-Newton steps each on
-    every ``cfg.pose_refine_stride``-th pixel, :func:`~scdepth_mini.pose_refine.refine_snippet_poses`)."""
+    every ``cfg.pose_refine_stride``-th pixel, :func:`~scdepth_mini.pose_refine.refine_snippet_poses`).
+    ``floating`` False: the loss keeps the floating pixels even when ``cfg.loss.floating_margin`` is set
+    (before ``cfg.floating_start``)."""
     img_tgt = normalize(batch.img_tgt.to(device))
     srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
     depth_tgt, depths_src, poses, poses_inv = model(img_tgt, srcs)
@@ -283,14 +287,16 @@ def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False):
                                                 batch.K.to(device), cfg.pose_refine, cfg.loss.profile,
                                                 cfg.pose_refine_stride)
     content = None if batch.content_src is None else [batch.content_src[:, s].to(device) for s in range(len(srcs))]
-    return snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), cfg.loss,
-                        content)
+    loss = cfg.loss if floating else replace(cfg.loss, floating_margin=None)
+    return snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), loss, content)
 
 
-def train_step(model, batch, cfg: TrainConfig, optimizer, device, refine: bool = False) -> dict:
-    """One Adam step on a collated batch (PoseNet's poses refined first with ``refine``, see
+def train_step(model, batch, cfg: TrainConfig, optimizer, device, refine: bool = False,
+               floating: bool = True) -> dict:
+    """One Adam step on a collated batch (PoseNet's poses refined first with ``refine``, floating
+    pixels dropped with ``floating``, see
     :func:`snippet_terms`); returns the loss terms as floats."""
-    terms = snippet_terms(model, batch, cfg, device, refine)
+    terms = snippet_terms(model, batch, cfg, device, refine, floating)
     optimizer.zero_grad(set_to_none=True)
     terms.total.backward()
     optimizer.step()
@@ -361,7 +367,8 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
     batches = step_batches(data, cfg.batch_size, cfg.seed, range(start, cfg.steps),
                            lambda items: distributed.shard(items, world), cfg.workers)
     for step, batch in zip(bar, batches):
-        terms = train_step(model, batch, cfg, optimizer, device, refine=step >= cfg.pose_refine_start)
+        terms = train_step(model, batch, cfg, optimizer, device, refine=step >= cfg.pose_refine_start,
+                           floating=step >= cfg.floating_start)
         if average is not None:
             average.update(nets)
         history.append(distributed.mean_over_ranks(terms, world, device))

@@ -61,6 +61,13 @@ def positive_finite(name: str, x: torch.Tensor) -> None:
         raise ValueError(f"{name}: expected values > 0, got minimum {float(x.min()):.4g}")
 
 
+def positive_number(name: str, value, also: str = "") -> None:
+    """Check that ``value`` is a finite int or float > 0 (not a bool, a string or a tensor);
+    ``also`` is added to the message's expectation (e.g. " or None (off)")."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < float("inf"):
+        raise ValueError(f"{name}: expected a finite number > 0{also}, got {value!r}")
+
+
 def choice(name: str, value, allowed: Sequence) -> None:
     """Check that ``value`` is one of ``allowed``."""
     if value not in allowed:

@@ -79,6 +79,9 @@ def test_bound_partial_rerun_keeps_other_rows_of_the_same_budget(tmp_path, monke
     assert read()["_meta"]["title"].endswith("10 steps at 96x320, means over 3 held-out videos")
 
 
+RECIPE_FLOATING = 0.15  # the benchmark recipe's floating-mask margin (book chapter 9)
+
+
 def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_the_recipe(monkeypatch):
     import long_corridor
     cfg = long_corridor.recipe_config(size=(64, 224), pose_cycle=0.0, auto_mask=True, pyramid=False, num_scales=2,
@@ -111,6 +114,15 @@ def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_
     long_corridor.main(["--pose-passes", "1"])
     assert long_corridor.recipe_config(**seen).pose_passes == 1
     assert "one PoseNet pass per pair" in long_corridor.setting(long_corridor.recipe_config(**seen))
+    long_corridor.main([])
+    cfg = long_corridor.recipe_config(**seen)
+    assert (cfg.loss.floating_margin, cfg.floating_start) == (RECIPE_FLOATING, 500)
+    assert f"floating pixels dropped (margin {RECIPE_FLOATING} from step 500)" in long_corridor.setting(cfg)
+    long_corridor.main(["--floating-mask", "0"])
+    assert long_corridor.recipe_config(**seen).loss.floating_margin is None
+    assert "floating" not in long_corridor.setting(long_corridor.recipe_config(**seen))
+    long_corridor.main(["--floating-mask", "0.3", "--floating-start", "0"])
+    assert "floating pixels dropped (margin 0.3 from step 0)" in long_corridor.setting(long_corridor.recipe_config(**seen))
 
 
 def test_bound_runs_train_the_benchmark_recipe_and_return_its_averaged_networks():

@@ -2,7 +2,7 @@
 import pytest
 import torch
 
-from scdepth_mini import LossConfig, auto_mask, pair_terms, self_discovered_mask
+from scdepth_mini import LossConfig, auto_mask, floating_mask, pair_terms, self_discovered_mask
 from scdepth_mini.data import render_sequence, sequence_tensors
 
 
@@ -55,3 +55,76 @@ def test_auto_mask_rule():
 def test_auto_mask_bad_input():
     with pytest.raises(ValueError, match=r"img_warped: expected shape \(1,3,4,4\)"):
         auto_mask(torch.rand(1, 3, 4, 4), torch.rand(1, 3, 4, 4), torch.rand(1, 3, 4, 5))
+
+
+# The floating mask (NOT in the paper): a ground plane 1.5 m below an upright camera, an upright far
+# wall at 40 m above it, and a box standing on the ground (its face upright, so one depth) — or the
+# same box pulled towards the camera, as the loss pulls an oncoming car.
+FOCAL, CY, CAMERA_HEIGHT, WALL = 20.0, 15.5, 1.5, 40.0
+K_FLOAT = torch.tensor([[FOCAL, 0.0, 3.5], [0.0, FOCAL, CY], [0.0, 0.0, 1.0]])
+BOX_ROWS, BOX_COLS, BOX_BASE = slice(10, 27), slice(2, 6), 26  # the box spans the horizon (row 15.5)
+
+
+def street(box_scale: "float | None" = 1.0) -> torch.Tensor:
+    """(1,1,32,8) z-depth: ground z = f·h / (y − c_y) below the horizon (capped by the wall), the
+    wall above it; with a box standing at row 26 (its depth the ground's there) times ``box_scale``."""
+    rows = torch.arange(32, dtype=torch.float32)[:, None].expand(32, 8)
+    ground = FOCAL * CAMERA_HEIGHT / (rows - CY)
+    depth = torch.where((rows > CY) & (ground < WALL), ground, torch.full_like(ground, WALL))
+    if box_scale is not None:
+        depth = depth.clone()
+        depth[BOX_ROWS, BOX_COLS] = box_scale * FOCAL * CAMERA_HEIGHT / (BOX_BASE - CY)
+    return depth[None, None]
+
+
+def test_nothing_standing_on_the_ground_floats():
+    for scale in (None, 1.0):  # the empty street, and the box standing on it
+        assert torch.equal(floating_mask(street(scale), K_FLOAT, 0.15), torch.ones(1, 1, 32, 8))
+
+
+def test_a_box_nearer_than_the_ground_at_its_foot_floats_below_the_horizon_only():
+    mask = floating_mask(street(0.6), K_FLOAT, 0.15)[0, 0]  # 1.714 m above ground at 2.609 m: log 0.42 > 0.15
+    expected = torch.ones(32, 8)
+    expected[16:27, BOX_COLS] = 0  # rows 16 … 26 lie below c_y = 15.5; rows 10 … 15 above it are kept
+    assert torch.equal(mask, expected)
+
+
+def test_the_margin_decides_how_much_nearer_counts():
+    # the farthest pixel beneath the box is the ground just under its foot, row 27: 30/11.5 = 2.609 m;
+    # the box at 0.85 · 30/10.5 = 2.429 m is nearer by log(2.609/2.429) = 0.072
+    near = street(0.85)
+    assert floating_mask(near, K_FLOAT, 0.15).min() == 1
+    assert floating_mask(near, K_FLOAT, 0.05)[0, 0, 16:27, BOX_COLS].max() == 0
+
+
+def test_each_image_has_its_own_horizon_row():
+    depth = torch.cat([street(0.6), street(0.6)])
+    K = torch.stack([K_FLOAT, K_FLOAT.clone()])
+    K[1, 1, 2] = 20.5  # the second camera's horizon five rows lower
+    mask = floating_mask(depth, K, 0.15)
+    assert mask[0, 0, 16:27, BOX_COLS].max() == 0 and mask[1, 0, 16:21, BOX_COLS].min() == 1
+    assert mask[1, 0, 21:27, BOX_COLS].max() == 0
+
+
+def test_rendered_static_corridor_has_no_floating_pixels_and_the_mask_has_no_gradient():
+    seq = render_sequence("corridor", 4, 64, 224, seed=3, num_moving=0)
+    st = sequence_tensors(seq)
+    depth = st.depth.clone().requires_grad_(True)
+    mask = floating_mask(depth, st.K, 0.15)
+    assert not mask.requires_grad
+    assert mask.mean() > 0.9999, float(1 - mask.mean())  # at most a pixel or two of aliasing
+
+
+@pytest.mark.parametrize("bad", [0, -0.1, float("inf"), float("nan"), True, "0.15"])
+def test_floating_mask_rejects_bad_margins(bad):
+    with pytest.raises(ValueError, match="margin: expected a finite number > 0"):
+        floating_mask(street(), K_FLOAT, bad)
+
+
+def test_floating_mask_checks_shapes():
+    with pytest.raises(ValueError, match=r"K: expected shape \(3,3\), got \(4, 4\)"):
+        floating_mask(street(), torch.eye(4), 0.15)
+    with pytest.raises(ValueError, match="K: expected batch size 1"):
+        floating_mask(street(), torch.eye(3).expand(2, 3, 3), 0.15)
+    with pytest.raises(ValueError, match="depth"):
+        floating_mask(street()[0], K_FLOAT, 0.15)

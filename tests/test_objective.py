@@ -368,3 +368,28 @@ def test_pose_cycle_weight_adds_to_the_total_and_reaches_only_the_poses():
     for bad in (-1.0, float("nan"), "1"):
         with pytest.raises(ValueError, match="LossConfig.w_pose_cycle: expected a finite number"):
             LossConfig(w_pose_cycle=bad)
+
+
+def test_floating_margin_drops_the_floating_target_pixels_from_both_means():
+    """LossConfig.floating_margin (NOT in the paper): a pair's mask is the one without it times
+    masks.floating_mask of the target depth, and the photometric and geometry means run over it."""
+    from scdepth_mini import floating_mask
+    imgs, depths, poses, K = snippet(b=1, h=64, w=96)
+    depth_tgt = depths[0].detach().clone()
+    depth_tgt[:, :, 40:60, 30:50] *= 0.3  # a patch far nearer than what lies beneath it, below c_y = 31.5
+    off = LossConfig(use_auto_mask=False)
+    on = dataclasses.replace(off, floating_margin=0.15)
+    a = pair_terms(imgs[0], imgs[1], depth_tgt, depths[1], poses[0], K, off)
+    b = pair_terms(imgs[0], imgs[1], depth_tgt, depths[1], poses[0], K, on)
+    floating = floating_mask(depth_tgt, K, 0.15)
+    assert floating[0, 0, 42:60, 32:50].max() == 0 and floating.mean() < 0.95  # the patch floats
+    assert torch.equal(b.mask, a.mask * floating)
+    torch.testing.assert_close(b.photo, (b.photo_map * b.mask).sum() / (b.mask.sum() * 3))
+    torch.testing.assert_close(b.geometry, (b.diff_depth * b.mask).sum() / b.mask.sum())
+    assert not torch.allclose(a.photo, b.photo)
+
+
+@pytest.mark.parametrize("bad", [0, -1.0, float("inf"), True, "0.1"])
+def test_floating_margin_rejects_bad_values(bad):
+    with pytest.raises(ValueError, match=r"LossConfig.floating_margin: expected a finite number > 0 or None \(off\)"):
+        LossConfig(floating_margin=bad)

@@ -78,6 +78,11 @@ def _add_train(sub) -> None:
                    help="coarser loss scales compared at their own size, images downsampled (not the release)")
     p.add_argument("--pose-cycle", type=float, metavar="W",
                    help="weight of the pose-cycle term (not in the paper; default 0 = off)")
+    p.add_argument("--floating-mask", type=float, metavar="MARGIN",
+                   help="drop pixels below the horizon nearer than the ground beneath them by more than MARGIN "
+                        "in log depth, e.g. 0.15: oncoming cars (not in the paper; default off)")
+    p.add_argument("--floating-start", type=int, metavar="STEP",
+                   help="the first training step that drops floating pixels (default 500)")
     p.add_argument("--rectify", choices=("orb", "gt"), help="weak rectification of the sources (Table 4 WR)")
     p.add_argument("--train-sequences", type=int, help="training videos (scene layouts), frames split over them")
     p.add_argument("--offset", type=int, help="sources at t ± offset frames (more baseline for slow cameras)")
@@ -202,7 +207,7 @@ def _train_config(args: argparse.Namespace):
                                   antialias=args.antialias, pose_refine=args.pose_refine,
                                   pose_refine_start=args.pose_refine_start,
                                   pose_refine_stride=args.pose_refine_stride, stack_frames=args.stack_frames,
-                                  pose_passes=args.pose_passes,
+                                  pose_passes=args.pose_passes, floating_start=args.floating_start,
                                   data=args.data, data_step=args.data_step, data_fov=args.fov,
                                   workers=args.workers).items()
             if v is not None}
@@ -210,7 +215,8 @@ def _train_config(args: argparse.Namespace):
         over["height"], over["width"] = args.size
     cfg = TrainConfig.preset(args.preset, **over)
     loss = {k: v for k, v in dict(profile=args.profile, num_scales=args.num_scales,
-                                  w_pose_cycle=args.pose_cycle).items() if v is not None}
+                                  w_pose_cycle=args.pose_cycle,
+                                  floating_margin=args.floating_mask).items() if v is not None}
     loss.update({"w_geometry": 0.0} if args.no_geometry else {})
     loss.update({"use_self_mask": False} if args.no_self_mask else {})
     loss.update({"use_auto_mask": False} if args.no_auto_mask else {})
