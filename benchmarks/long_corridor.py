@@ -13,10 +13,12 @@ The recipe's settings, none of them the release's: 96x320 with three loss scales
 downsampled images (``--pyramid``, SfMLearner's way), PoseNet at its own learning rate 2e-3, the
 pose-cycle term 0.5, 300 training frames from twenty layouts of 15, a moving average of the
 weights (0.99), no auto-mask M_a, batch 2 for 2000 steps, DepthNet's decoder stopping at half
-size, one Gauss-Newton step on each PoseNet pose at pixel stride 2 from step 300, and the frames
-stacked through each network (the same computation in less time). Why each, the dated probes
+size, one Gauss-Newton step on each PoseNet pose at pixel stride 2 from step 300, the frames
+stacked through each network (the same computation in less time), and from step 500 the floating
+mask (pixels below the horizon nearer than the ground beneath them leave the loss: the oncoming car
+the loss puts at c/(c+v) of its depth; ``masks.floating_mask``, margin 0.15). Why each, the dated probes
 behind them (seeds and figures), the changes that did not help and the run-to-run spread (eleven
-runs of this recipe: seed 1000 0.084 … 0.097, mean 0.090, standard deviation about 0.005):
+runs of the recipe before the floating mask: seed 1000 0.084 … 0.097, mean 0.090, sd about 0.005):
 benchmarks/corridor_recipe.md, and book chapter 9.
 It also records where seed 1000's AbsRel sits (``details``: the car's part and the
 static depth ranges', per frame; the parts of each surface, road, walls, buildings, parked cars
@@ -57,7 +59,7 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, num_scales=3, pose_cycle=0.5,
               ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
               half_res_decoder=True, antialias=False, pose_refine=1,
-              pose_refine_stride=2, stack_frames=True, pose_passes=2)
+              pose_refine_stride=2, stack_frames=True, pose_passes=2, floating_margin=0.15, floating_start=500)
 
 
 def recipe_config(**changes):
@@ -68,7 +70,7 @@ def recipe_config(**changes):
 
     from scdepth_mini.train import TrainConfig
     loss_keys = {"num_scales": "num_scales", "pose_cycle": "w_pose_cycle", "pyramid": "pyramid",
-                 "auto_mask": "use_auto_mask"}
+                 "auto_mask": "use_auto_mask", "floating_margin": "floating_margin"}
     r = {**RECIPE, **changes}
     h, w = r.pop("size")
     loss = {loss_keys[k]: r.pop(k) for k in loss_keys}
@@ -89,6 +91,7 @@ def setting(cfg) -> str:
             f"{refined(cfg) if cfg.pose_refine else ''}"
             f"{'frames stacked, ' if cfg.stack_frames else ''}"
             f"{'one PoseNet pass per pair, ' if cfg.pose_passes == 1 else ''}"
+            f"{floating(cfg) if loss.floating_margin is not None else ''}"
             f"{cfg.train_frames} frames from {cfg.train_sequences} layout(s)")
 
 
@@ -97,6 +100,11 @@ def refined(cfg) -> str:
     every = f" at pixel stride {cfg.pose_refine_stride}" if cfg.pose_refine_stride > 1 else ""
     steps = f"{cfg.pose_refine} Gauss-Newton step{'s' if cfg.pose_refine > 1 else ''}"
     return f"poses refined ({steps}{every} from step {cfg.pose_refine_start}), "
+
+
+def floating(cfg) -> str:
+    """The setting line's words for the floating mask (cfg.loss.floating_margin set)."""
+    return f"floating pixels dropped (margin {cfg.loss.floating_margin} from step {cfg.floating_start}), "
 
 
 def corridor_run(**options) -> "tuple[dict, dict]":
@@ -191,9 +199,15 @@ def main(argv=None) -> None:
     ap.add_argument("--pose-passes", type=int, choices=(1, 2), default=RECIPE["pose_passes"],
                     help="PoseNet passes per pair (TrainConfig.pose_passes): 2 both ways (the release), 1 one way and "
                          "the reverse pose its inverse (not the release; probed, not adopted)")
+    ap.add_argument("--floating-mask", dest="floating_margin", type=float, default=RECIPE["floating_margin"],
+                    metavar="MARGIN", help="drop the pixels that float above the ground beneath them by more than MARGIN "
+                                           "in log depth (LossConfig.floating_margin; not in the paper; 0: off)")
+    ap.add_argument("--floating-start", type=int, default=RECIPE["floating_start"],
+                    help="the first step that drops floating pixels (TrainConfig.floating_start)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
-    figures, details = corridor_run(**{**{k: getattr(args, k) for k in RECIPE}, "pose_lr": args.pose_lr or None})
+    figures, details = corridor_run(**{**{k: getattr(args, k) for k in RECIPE}, "pose_lr": args.pose_lr or None,
+                                       "floating_margin": args.floating_margin or None})
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},
