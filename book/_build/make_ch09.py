@@ -1133,6 +1133,11 @@ recipe's time): 0.101 / 0.112. SSIM over 5×5 windows instead of 3×3 (both term
 patched, the same probes) gave 0.088 / 0.094 and three-video means 0.078 / 0.084, within the
 spread of the recipe's own 0.088 / 0.096 and 0.079 / 0.084, with δ1 lower on both seeds (0.907
 / 0.897 against 0.916 / 0.904).
+
+(Since the floating mask below, the benchmark's run in the printout is the recipe *with* it,
+while the two rungs beside it were trained without: its record of 2026-12-24, seed 1000 0.0884,
+puts the road at 0.042, the buildings at 0.084, the car at 0.40, and 17 % of the car's pixels at
+the least depth.)
 """)
 
 code("""
@@ -1168,6 +1173,82 @@ else:
 """)
 
 md("""
+### Does the loss keep the truth?
+
+The ladder compares networks trained from scratch. A sharper question: if a network *starts*
+at the answer, does the self-supervised loss keep it there? We started from the DepthNet trained on
+the true depth (seed 1000 AbsRel 0.066, δ1 0.960) and trained on with the benchmark's loss, scoring
+seed 1000 as we went (probes, one thread, 2026-12-24; the weight average at each quarter of the
+run; `benchmarks/corridor_recipe.md` lists them all):
+
+| trained on from the supervised network with | AbsRel after ¼, ½, ¾, all of the run |
+|---|---|
+| PoseNet (1000 steps) | 0.087, 0.083, 0.087, 0.083 |
+| the true poses (500 steps) | 0.077, 0.077, 0.080, 0.082 |
+| the true poses, no smoothness | 0.104, 0.100, 0.095, 0.092 |
+| the true poses, **no moving car** (start 0.051) | 0.062, 0.056, 0.053, **0.051** |
+| the true poses, the car's pixels **dropped** (an oracle mask) | 0.087, 0.077, 0.084, 0.081 |
+
+Even with perfect poses the loss walks away from the truth, and what pulls is the oncoming car:
+with no car in the videos the network stays where supervision put it. Dropping the car's
+pixels from the loss (with the true motion masks, which no real training run has) keeps the
+static scene at the supervised level too (road, walls, buildings and parked cars: 0.0513 of the
+AbsRel against the supervised network's 0.0515; 0.0606 with the car in the loss), but the car
+itself, given no signal, goes too far (its own AbsRel 0.42). With the car in the loss its pixels
+drag their surroundings: static pixels within 10 px of the car have |rel| 0.138 after this
+fine-tune, 0.063 with the car dropped, 0.074 in the supervised network and 0.127 in the
+benchmark's run.
+
+From scratch the oracle does **not** help, though: the benchmark's recipe with the car's pixels
+dropped (training seed 0) gave seed 1000 0.118, its static parts 0.0629 against the recipe's
+0.0630, and the car 0.78. Started from nothing, the static scene settles about 0.012 above the
+supervised level whether the car is in the loss or not. So two obstacles stand between the
+recipe's 0.090 and the issue's 0.08: the car (about 0.010, and it cannot be seen by the loss,
+above), and a static-scene optimum that training from scratch does not find.
+
+We also tried a prior that is **not** in the paper: the loss's favourite depth for the oncoming
+car, $c/(c+v)$ of the true one, makes the car *float* (its lowest pixels nearer than the road just
+beneath them), which nothing in a static street does below the horizon. A hinge penalising a
+pixel that is nearer than the pixels 1, 2 and 4 rows beneath it (by more than 10 % in depth)
+removed the floating, but by pulling the road under the car nearer rather than the car further:
+seed 1000 0.090 and 0.0885 (weights 5 and 20; the recipe 0.088 on that training seed), the car
+0.43 and 0.30 (0.36). Pushing only the upper pixel (the lower one detached) ran the whole depth
+map off to a constant (0.368): every noisy pixel early in training is pushed further until the
+disparity's sigmoid saturates. Restricted to the lower half of the image and measured against the
+farthest pixel beneath (both free), 0.090, the car 0.35. Not adopted as a loss.
+
+### A mask for floating pixels (not in the paper)
+
+What did work is the same observation used as a **mask** instead of a loss. The self-discovered
+mask $M_s$ cannot find the oncoming car, because its wrong depth is geometrically consistent; but
+that wrong depth has a tell of its own: the car floats. `masks.floating_mask(depth, K, margin)`
+marks a pixel when it lies below the horizon (rows under $c_y$; the camera upright) and its depth is
+nearer, by more than `margin` in log depth, than the farthest pixel beneath it in its column:
+
+$$F(p) = [\\,y_p > c_y\\,]\\;\\Big[\\log D(p) < \\max_{q \\text{ below } p} \\log D(q) - m\\Big].$$
+
+Nothing standing on the ground does that below the horizon: the road recedes upwards, upright faces
+keep their depth, tops of objects recede. With `LossConfig(floating_margin=0.15)` the marked pixels
+of each target leave the photometric and geometry means (`train --floating-mask 0.15`, from step
+`floating_start` = 500, once DepthNet's depth has a shape). On the true depth of seed 1000 it marks
+0.001 % of the pixels; on the benchmark's network (before this change) 1.3 %, 93 % of them on the
+car (29 % of the car's pixels). Overhangs lower than the camera (a table, a truck's bed) would be
+marked too: this is a prior about streets, and the release has nothing like it.
+
+In probes (one thread, 2026-12-24) it helped where the oracle mask did, without any ground truth:
+trained on for 500 steps from the benchmark's network of training seed 0, seed 1000 went from
+0.088 to **0.077**, δ1 0.916 → **0.931** (the same 500 steps without the mask: 0.088, δ1 0.907),
+the static parts from 0.064 to 0.054. From scratch (the recipe with the mask from step 500) it gave
+0.0886 / 0.0904 on training seeds 0 / 1 (the recipe 0.088 / 0.096), δ1 0.926 / 0.921 (0.916 /
+0.904), three-video means 0.073 / 0.076 (0.079 / 0.084), δ1 0.937 / 0.930 (0.925 / 0.917). The
+static scene gains (seed 0: 0.058 against 0.063) and the car loses some of it back: masked while it
+floats, it is pulled by smoothness towards what surrounds it and ends up too far more often (own
+AbsRel 0.43 against 0.36). Since 2026-12-24 the benchmark's recipe drops floating pixels; its run is
+the `corridor` record printed in section 5's cells. (The ladder's rungs above were measured before
+this change.)
+""")
+
+md("""
 > **Paper vs released code — evaluation**
 >
 > * **Two depth-metric scripts:** the release's `eval_depth.py` (published tables;
@@ -1198,6 +1279,12 @@ md("""
   More pixels give the far surfaces more parallax; at 96×320 three loss scales compared on
   downsampled images cost less than two upsampled ones and no longer hurt the near surfaces,
   which is how the benchmark trains since 2026-12-18 (AbsRel lower, δ1 not higher).
+* Started at the supervised answer, the self-supervised loss keeps it only when the oncoming car
+  is out of the loss; from scratch the static scene settles about 0.012 above the supervised
+  level even then: the car and that optimum are what stand between the recipe and AbsRel 0.08.
+* An oncoming car put at $c/(c+v)$ of its depth floats above the road; dropping the pixels that
+  float (a street prior, not in the paper) lowered the three-video AbsRel by about 0.007 and
+  raised δ1 by about 0.013 in probes, and the benchmark trains with it.
 * Which of Table 2's and Table 5's claims reproduce in miniature is printed in section 5
   from the measured records, with the spread between seeds next to each gap: at this
   budget, one seed's difference is often smaller than the noise.
