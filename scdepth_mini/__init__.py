@@ -9,10 +9,10 @@ from scdepth_mini.geometry import (
     scale_intrinsics, transform, unproject,
 )
 from scdepth_mini.losses import (
-    depth_inconsistency, masked_mean, ncc_loss_map, photometric_map, smoothness_loss,
+    depth_inconsistency, ground_contact_loss, masked_mean, ncc_loss_map, photometric_map, smoothness_loss,
     ssim_loss_map,
 )
-from scdepth_mini.masks import auto_mask, floating_mask, self_discovered_mask
+from scdepth_mini.masks import auto_mask, floating_mask, floating_pixels, self_discovered_mask
 from scdepth_mini.objective import TABLE2_VARIANTS, LossConfig, LossTerms, PairTerms, pair_terms, snippet_loss
 from scdepth_mini.warp import WarpResult, inverse_warp, uv_to_grid
 

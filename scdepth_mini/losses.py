@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from scdepth_mini import validate
+from scdepth_mini import masks, validate
 
 C1 = 0.01 ** 2
 C2 = 0.03 ** 2
@@ -145,6 +145,21 @@ def smoothness_loss(depth: torch.Tensor, img: torch.Tensor) -> torch.Tensor:
     grad_i_x = (img[:, :, :, :-1] - img[:, :, :, 1:]).abs().mean(1, keepdim=True)
     grad_i_y = (img[:, :, :-1, :] - img[:, :, 1:, :]).abs().mean(1, keepdim=True)
     return (grad_d_x * torch.exp(-grad_i_x)).mean() + (grad_d_y * torch.exp(-grad_i_y)).mean()
+
+
+def ground_contact_loss(depth: torch.Tensor, K: torch.Tensor, margin: float) -> torch.Tensor:
+    """The ground-contact term (NOT in the paper): a scalar ≥ 0 that lowers floating pixels onto the ground.
+
+    depth: (B,1,H,W) > 0, a frame's predicted depth; K: (B,3,3) or (3,3) its intrinsics at that
+    size; margin > 0 in log depth. For the pixels that float (:func:`masks.floating_pixels`: below
+    the horizon and nearer, by more than ``margin``, than the farthest pixel beneath them) the mean
+    over all B·H·W pixels of ``b − log D``, ``b`` the log of that farthest depth beneath, held fixed
+    (no gradient): it pushes a floating pixel's depth out to the ground at its foot, where an
+    object standing there has its depth. 0 when nothing floats.
+    """
+    floats, beneath = masks.floating_pixels(depth, K, margin)
+    gap = torch.where(floats, beneath - depth.clamp(min=1e-12).log(), torch.zeros_like(depth))
+    return gap.mean()
 
 
 def masked_mean(x: torch.Tensor, mask: torch.Tensor, min_count: float = 0) -> torch.Tensor:

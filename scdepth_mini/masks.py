@@ -8,7 +8,9 @@
 
 And one that is NOT in the paper: the floating mask (:func:`floating_mask`), which drops
 the pixels of an object predicted nearer than the ground beneath it, the signature of a car
-driving towards the camera (the loss's own minimum puts it at c/(c+v) of its depth).
+driving towards the camera (the loss's own minimum puts it at c/(c+v) of its depth);
+:func:`floating_pixels` also gives the ground beneath each pixel, which the ground-contact term
+(``losses.ground_contact_loss``) pulls floating pixels onto.
 """
 from __future__ import annotations
 
@@ -57,6 +59,15 @@ def floating_mask(depth: torch.Tensor, K: torch.Tensor, margin: float) -> torch.
     Args: depth (B,1,H,W) > 0, the frame's predicted depth; K (B,3,3) or (3,3) its intrinsics at
         that size (pixels); margin > 0 (0.15: 16 % nearer). No gradient flows through the mask.
     """
+    floats, _ = floating_pixels(depth, K, margin)
+    return (~floats).to(depth.dtype)
+
+
+def floating_pixels(depth: torch.Tensor, K: torch.Tensor, margin: float) -> "tuple[torch.Tensor, torch.Tensor]":
+    """(floats, beneath), both (B,1,H,W) and detached: ``floats`` bool, True where a pixel floats
+    (:func:`floating_mask`'s 0s); ``beneath`` the log of the farthest depth strictly beneath each
+    pixel in its column (−inf on the bottom row): the ground a floating pixel should stand on.
+    Arguments as :func:`floating_mask`'s."""
     sizes = validate.tensor("depth", depth, ("B", 1, "H", "W"))
     K = geometry.intrinsics(K, sizes["B"])  # (B,3,3)
     validate.positive_number("margin", margin, " (log depth)")
@@ -65,5 +76,4 @@ def floating_mask(depth: torch.Tensor, K: torch.Tensor, margin: float) -> torch.
     beneath = torch.cat([farthest[:, :, 1:], torch.full_like(farthest[:, :, :1], -torch.inf)], 2)
     cy = K[:, 1, 2].to(depth.dtype).reshape(-1, 1, 1, 1)
     rows = torch.arange(sizes["H"], device=depth.device, dtype=depth.dtype).reshape(1, 1, -1, 1)
-    floats = (log_d < beneath - margin) & (rows > cy)
-    return (~floats).to(depth.dtype)
+    return (log_d < beneath - margin) & (rows > cy), beneath

@@ -40,9 +40,11 @@ class LossConfig:
     min_valid: "float | None" = None  # masked-mean guard; None = 0 (clean) / 10000 (official)
     w_pose_cycle: float = 0.0     # NOT in the paper: weight of the pose-cycle term (0 = off)
     floating_margin: "float | None" = None  # NOT in the paper: drop floating pixels (masks.floating_mask; None = off)
+    w_contact: float = 0.0        # NOT in the paper: weight of the ground-contact term (losses.ground_contact_loss;
+                                  # needs floating_margin, its margin; 0 = off)
 
     def __post_init__(self):
-        for name in ("w_photo", "w_smooth", "w_geometry", "ssim_weight", "w_pose_cycle"):
+        for name in ("w_photo", "w_smooth", "w_geometry", "ssim_weight", "w_pose_cycle", "w_contact"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"LossConfig.{name}: expected a finite number ≥ 0, got {value!r}")
@@ -55,6 +57,9 @@ class LossConfig:
             raise ValueError(f"LossConfig.num_scales: expected an int ≥ 1, got {self.num_scales!r}")
         if self.floating_margin is not None:
             validate.positive_number("LossConfig.floating_margin", self.floating_margin, " or None (off)")
+        elif self.w_contact:
+            raise ValueError(f"LossConfig.w_contact: the ground-contact term needs floating_margin (its margin), "
+                             f"got w_contact {self.w_contact} with floating_margin None")
 
     @classmethod
     def official(cls, **overrides) -> "LossConfig":
@@ -112,7 +117,9 @@ class LossTerms:
     """Scalars of Eq. 1 for a snippet, and the directed pairs they came from.
 
     total = w_photo·photo + w_smooth·smooth + w_geometry·geometry + w_pose_cycle·pose_cycle
-    (the last not in the paper, off by default; pose_cycle is reported either way).
+    + w_contact·contact (the last two not in the paper, off by default; pose_cycle is reported
+    either way, contact — the ground-contact term of the target's depth at each loss scale, a mean
+    over the scales — is 0 without floating_margin).
     ``pairs`` is in the release's order: for each source i, for each scale s: (tgt ← src_i),
     (src_i ← tgt).
     """
@@ -121,6 +128,7 @@ class LossTerms:
     geometry: torch.Tensor
     smooth: torch.Tensor
     pose_cycle: torch.Tensor
+    contact: torch.Tensor
     pairs: tuple[PairTerms, ...]
 
 
@@ -270,7 +278,7 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     srcs, content = _stacked_sources(img_tgt, imgs_src, content_src)
     fwd_T, bwd_T = (torch.cat([_pose(f"{name}[{i}]", T, B) for i, T in enumerate(seq)])
                     for name, seq in (("T_src_tgt", T_src_tgt), ("T_tgt_src", T_tgt_src)))
-    per_scale = []
+    per_scale, contact = [], []
     for s, dt in enumerate(d_tgt):
         ds = [d[s] for d in d_src]
         for i, d in enumerate(ds):
@@ -278,6 +286,8 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
                 raise ValueError(f"depths_src[{i}]: expected the target's scale shapes, got {tuple(d.shape)} "
                                  f"against {tuple(dt.shape)}")
         it, is_, Ks, cs = at_size(tuple(dt.shape[-2:]), img_tgt, srcs, K, content, cfg.profile)
+        if cfg.floating_margin is not None:  # NOT in the paper: floating target pixels pulled onto the ground
+            contact.append(losses.ground_contact_loss(dt, Ks, cfg.floating_margin))
         its, dts, ds, Ks = torch.cat([it] * n_src), torch.cat([dt] * n_src), torch.cat(ds), _repeat_K(Ks, B, n_src)
         per_scale.append((stacked_pairs(its, is_, dts, ds, fwd_T, Ks, cfg, n_src, content_src=cs),
                           stacked_pairs(is_, its, ds, dts, bwd_T, Ks, cfg, n_src, content_tgt=cs)))
@@ -292,7 +302,10 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     total = cfg.w_photo * photo + cfg.w_smooth * smooth + cfg.w_geometry * geometry_term
     if cfg.w_pose_cycle:
         total = total + cfg.w_pose_cycle * cycle
-    return LossTerms(total, photo, geometry_term, smooth, cycle, tuple(pairs))
+    contact = torch.stack(contact).mean() if contact else photo.new_zeros(())
+    if cfg.w_contact:
+        total = total + cfg.w_contact * contact
+    return LossTerms(total, photo, geometry_term, smooth, cycle, contact, tuple(pairs))
 
 
 def _stacked_sources(img_tgt, imgs_src, content_src) -> tuple:

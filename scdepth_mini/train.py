@@ -77,7 +77,7 @@ class TrainConfig:
     pose_refine: int = 0             # NOT the release: Gauss-Newton steps on each PoseNet pose before the loss (0: off)
     pose_refine_start: int = 300     # the first step that refines (DepthNet's depth roughly right by then)
     pose_refine_stride: int = 1      # the refinement fits every s-th pixel along each axis (about s² times cheaper)
-    floating_start: int = 500        # the first step whose loss drops floating pixels (when loss.floating_margin is set)
+    floating_start: int = 500        # the first step whose loss drops floating pixels and pulls them down (loss.floating_margin, w_contact)
     stack_frames: bool = False       # one call of each network a step, inputs stacked, BatchNorm per frame (faster)
     pose_passes: int = 2             # PoseNet passes a pair: 2 both ways (the release); 1 (NOT the release) T_tgt_src = T_src_tgt⁻¹
     seed: int = 0
@@ -272,8 +272,8 @@ def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False, 
     with ``pose_source="gt"``, the snippets' true T_src_tgt (B,S,4,4), scaled, and its inverse.
     ``refine``: PoseNet's poses refined first (``cfg.pose_refine`` Gauss-Newton steps each on
     every ``cfg.pose_refine_stride``-th pixel, :func:`~scdepth_mini.pose_refine.refine_snippet_poses`).
-    ``floating`` False: the loss keeps the floating pixels even when ``cfg.loss.floating_margin`` is set
-    (before ``cfg.floating_start``)."""
+    ``floating`` False: the loss keeps the floating pixels, and has no ground-contact term, even when
+    ``cfg.loss.floating_margin`` is set (before ``cfg.floating_start``)."""
     img_tgt = normalize(batch.img_tgt.to(device))
     srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
     depth_tgt, depths_src, poses, poses_inv = model(img_tgt, srcs)
@@ -287,7 +287,7 @@ def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False, 
                                                 batch.K.to(device), cfg.pose_refine, cfg.loss.profile,
                                                 cfg.pose_refine_stride)
     content = None if batch.content_src is None else [batch.content_src[:, s].to(device) for s in range(len(srcs))]
-    loss = cfg.loss if floating else replace(cfg.loss, floating_margin=None)
+    loss = cfg.loss if floating else replace(cfg.loss, floating_margin=None, w_contact=0.0)
     return snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), loss, content)
 
 
@@ -300,7 +300,7 @@ def train_step(model, batch, cfg: TrainConfig, optimizer, device, refine: bool =
     optimizer.zero_grad(set_to_none=True)
     terms.total.backward()
     optimizer.step()
-    return {k: float(getattr(terms, k).detach()) for k in ("total", "photo", "geometry", "smooth", "pose_cycle")}
+    return {k: float(getattr(terms, k).detach()) for k in ("total", "photo", "geometry", "smooth", "pose_cycle", "contact")}
 
 
 def validate(nets: dict, val, cfg: TrainConfig, device) -> dict:

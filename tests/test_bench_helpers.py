@@ -79,7 +79,7 @@ def test_bound_partial_rerun_keeps_other_rows_of_the_same_budget(tmp_path, monke
     assert read()["_meta"]["title"].endswith("10 steps at 96x320, means over 3 held-out videos")
 
 
-RECIPE_FLOATING = 0.15  # the benchmark recipe's floating-mask margin (book chapter 9)
+RECIPE_FLOATING, RECIPE_CONTACT = 0.05, 1.0  # the benchmark recipe's floating-mask margin, ground-contact weight (ch. 9)
 
 
 def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_the_recipe(monkeypatch):
@@ -116,12 +116,18 @@ def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_
     assert "one PoseNet pass per pair" in long_corridor.setting(long_corridor.recipe_config(**seen))
     long_corridor.main([])
     cfg = long_corridor.recipe_config(**seen)
-    assert (cfg.loss.floating_margin, cfg.floating_start) == (RECIPE_FLOATING, 500)
-    assert f"floating pixels dropped (margin {RECIPE_FLOATING} from step 500)" in long_corridor.setting(cfg)
-    long_corridor.main(["--floating-mask", "0"])
+    assert (cfg.loss.floating_margin, cfg.floating_start, cfg.loss.w_contact) == (RECIPE_FLOATING, 500, RECIPE_CONTACT)
+    assert (f"floating pixels dropped and pulled onto the ground (margin {RECIPE_FLOATING}, weight {RECIPE_CONTACT}, "
+            "from step 500)") in long_corridor.setting(cfg)
+    long_corridor.main(["--contact", "0"])
+    assert long_corridor.recipe_config(**seen).loss.w_contact == 0.0
+    assert f"floating pixels dropped (margin {RECIPE_FLOATING} from step 500)" in long_corridor.setting(
+        long_corridor.recipe_config(**seen))
+    long_corridor.main(["--floating-mask", "0"])  # the ground-contact term goes with it
     assert long_corridor.recipe_config(**seen).loss.floating_margin is None
+    assert long_corridor.recipe_config(**seen).loss.w_contact == 0.0
     assert "floating" not in long_corridor.setting(long_corridor.recipe_config(**seen))
-    long_corridor.main(["--floating-mask", "0.3", "--floating-start", "0"])
+    long_corridor.main(["--floating-mask", "0.3", "--floating-start", "0", "--contact", "0"])
     assert "floating pixels dropped (margin 0.3 from step 0)" in long_corridor.setting(long_corridor.recipe_config(**seen))
 
 

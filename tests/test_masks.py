@@ -1,8 +1,11 @@
-"""masks.py: the self-discovered mask finds moving objects, the auto-mask static cameras."""
+"""masks.py: the self-discovered mask finds moving objects, the auto-mask static cameras; the floating
+mask and the ground-contact term (losses.ground_contact_loss) find and lower floating pixels."""
+import math
+
 import pytest
 import torch
 
-from scdepth_mini import LossConfig, auto_mask, floating_mask, pair_terms, self_discovered_mask
+from scdepth_mini import LossConfig, auto_mask, floating_mask, ground_contact_loss, pair_terms, self_discovered_mask
 from scdepth_mini.data import render_sequence, sequence_tensors
 
 
@@ -128,3 +131,42 @@ def test_floating_mask_checks_shapes():
         floating_mask(street(), torch.eye(3).expand(2, 3, 3), 0.15)
     with pytest.raises(ValueError, match="depth"):
         floating_mask(street()[0], K_FLOAT, 0.15)
+
+
+# The ground-contact term (NOT in the paper): floating pixels pulled onto the ground at their foot.
+def test_ground_contact_is_zero_when_nothing_floats():
+    for scale in (None, 1.0, 0.85):  # the empty street, the box standing on it, the box 7 % nearer (< the margin)
+        assert float(ground_contact_loss(street(scale), K_FLOAT, 0.15)) == 0.0
+
+
+def test_ground_contact_of_a_floating_box_is_its_log_gap_to_the_ground_at_its_foot():
+    # the box at 0.6 · 30/10.5 = 1.714 m floats on rows 16 … 26 of its 4 columns (44 pixels); the farthest
+    # pixel beneath each is the ground under its foot, row 27: 30/11.5 = 2.609 m; mean over 32·8 pixels
+    depth = street(0.6).requires_grad_(True)
+    gap = math.log((FOCAL * CAMERA_HEIGHT / (27 - CY)) / (0.6 * FOCAL * CAMERA_HEIGHT / (BOX_BASE - CY)))
+    loss = ground_contact_loss(depth, K_FLOAT, 0.15)
+    assert float(loss.detach()) == pytest.approx(44 * gap / 256, rel=1e-6)
+    loss.backward()
+    expected = torch.zeros(32, 8)
+    expected[16:27, BOX_COLS] = -1 / (256 * 0.6 * FOCAL * CAMERA_HEIGHT / (BOX_BASE - CY))  # d(−log D)/dD / N
+    assert torch.allclose(depth.grad[0, 0], expected, rtol=1e-5, atol=0)
+
+
+def test_descending_ground_contact_sets_the_floating_box_back_on_the_ground():
+    log_box = torch.tensor(math.log(0.6 * FOCAL * CAMERA_HEIGHT / (BOX_BASE - CY)), requires_grad=True)
+    optimizer = torch.optim.SGD([log_box], lr=0.25)  # 44/256 · 0.25 = 0.043 in log depth a step
+    for _ in range(30):
+        depth = street(None).clone()
+        depth[0, 0, BOX_ROWS, BOX_COLS] = log_box.exp()
+        optimizer.zero_grad()
+        ground_contact_loss(depth, K_FLOAT, 0.15).backward()
+        optimizer.step()
+    foot = FOCAL * CAMERA_HEIGHT / (27 - CY)  # the ground beneath the box
+    assert foot * math.exp(-0.15) <= math.exp(float(log_box.detach())) <= foot  # within the margin: it no longer floats
+
+
+def test_ground_contact_checks_its_arguments():
+    with pytest.raises(ValueError, match="margin: expected a finite number > 0"):
+        ground_contact_loss(street(0.6), K_FLOAT, 0)
+    with pytest.raises(ValueError, match=r"K: expected shape \(3,3\), got \(4, 4\)"):
+        ground_contact_loss(street(0.6), torch.eye(4), 0.15)

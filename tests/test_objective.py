@@ -393,3 +393,29 @@ def test_floating_margin_drops_the_floating_target_pixels_from_both_means():
 def test_floating_margin_rejects_bad_values(bad):
     with pytest.raises(ValueError, match=r"LossConfig.floating_margin: expected a finite number > 0 or None \(off\)"):
         LossConfig(floating_margin=bad)
+
+
+def test_ground_contact_term_is_the_mean_over_scales_of_the_targets_and_enters_the_total():
+    """LossConfig.w_contact (NOT in the paper): LossTerms.contact is ground_contact_loss of the
+    target's depth at each loss scale (the pyramid's coarse one with K scaled to its size), averaged
+    over the scales; the total gains w_contact times it; 0 without floating_margin."""
+    from scdepth_mini import geometry, ground_contact_loss
+    imgs, depths, poses, K = snippet(b=1, h=64, w=96)
+    full = depths[1].detach().clone()
+    full[:, :, 40:60, 30:50] *= 0.3  # a patch far nearer than what lies beneath it, below c_y = 31.5
+    coarse = [F.avg_pool2d(d.detach() if i != 1 else full, 2) for i, d in enumerate(depths)]
+    scaled = [[d.detach() if i != 1 else full, c] for i, (d, c) in enumerate(zip(depths, coarse))]
+    base = LossConfig(use_auto_mask=False, num_scales=2, pyramid=True, floating_margin=0.15)
+    off, on = library(imgs, scaled, poses, K, base), library(imgs, scaled, poses, K, base.with_(w_contact=2.0))
+    K2 = geometry.scale_intrinsics(K, 0.5, 0.5, "clean")
+    expected = (ground_contact_loss(full, K, 0.15) + ground_contact_loss(coarse[1], K2, 0.15)) / 2
+    assert float(expected) > 0.01
+    torch.testing.assert_close(on.contact, expected)
+    torch.testing.assert_close(off.contact, expected)  # reported with w_contact 0, not added
+    torch.testing.assert_close(on.total - off.total, 2.0 * expected)
+    plain = library(imgs, scaled, poses, K, base.with_(floating_margin=None))
+    assert float(plain.contact) == 0.0
+    with pytest.raises(ValueError, match="LossConfig.w_contact: the ground-contact term needs floating_margin"):
+        LossConfig(w_contact=1.0)
+    with pytest.raises(ValueError, match="LossConfig.w_contact: expected a finite number ≥ 0"):
+        LossConfig(w_contact=-1.0, floating_margin=0.15)

@@ -374,15 +374,16 @@ def test_one_pose_pass_runs_posenet_once_a_pair_and_inverts_it(stack, tmp_path):
 def test_floating_mask_starts_at_its_step_and_reaches_the_checkpoint(tmp_path):
     """snippet_terms(floating=False), the steps before TrainConfig.floating_start, give the loss
     without the floating mask; with it the loss differs where pixels float; the CLI's
-    --floating-mask / --floating-start land in the checkpoint's config; bad starts are errors."""
+    --floating-mask / --floating-start land in the checkpoint's config; bad starts are errors.
+    The ground-contact term (LossConfig.w_contact) follows the same start, and --contact too."""
     import dataclasses
     from scdepth_mini import cli
     from scdepth_mini.data.snippets import step_batches
     from scdepth_mini.data.sources import training_datasets
     from scdepth_mini.train import SnippetModel, build_networks, snippet_terms
     cfg = tiny(num_moving=1)
-    cfg = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, floating_margin=0.01))
-    plain = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, floating_margin=None))
+    cfg = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, floating_margin=0.01, w_contact=1.0))
+    plain = dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, floating_margin=None, w_contact=0.0))
     depth_net, pose_net = build_networks(cfg, torch.device("cpu"))
     model = SnippetModel(depth_net, pose_net).eval()
     batch = next(iter(step_batches(training_datasets(cfg)[0], 2, 0, range(1))))
@@ -390,15 +391,19 @@ def test_floating_mask_starts_at_its_step_and_reaches_the_checkpoint(tmp_path):
         before = snippet_terms(model, batch, cfg, "cpu", floating=False)
         without = snippet_terms(model, batch, plain, "cpu")
         with_mask = snippet_terms(model, batch, cfg, "cpu")
-    assert torch.equal(before.total, without.total)
+    assert torch.equal(before.total, without.total) and float(before.contact) == 0.0
+    assert float(with_mask.contact) > 0
     masked = sum(float((p.mask == 0).sum()) for p in with_mask.pairs) - sum(float((p.mask == 0).sum()) for p in without.pairs)
     assert masked > 0 and not torch.equal(with_mask.photo, without.photo)
     with pytest.raises(ValueError, match="TrainConfig.floating_start: expected an int ≥ 0"):
         tiny(floating_start=-1)
     assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
-                     "--floating-mask", "0.15", "--floating-start", "0"]) == 0
+                     "--floating-mask", "0.15", "--floating-start", "0", "--contact", "2"]) == 0
     saved = load_checkpoint(tmp_path / "last.pt")[2]
-    assert saved.loss.floating_margin == 0.15 and saved.floating_start == 0
+    assert saved.loss.floating_margin == 0.15 and saved.floating_start == 0 and saved.loss.w_contact == 2.0
+    assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path / "x"), "--steps", "1",
+                     "--contact", "1"]) != 0  # without --floating-mask: an error, nothing trained
+    assert not (tmp_path / "x" / "last.pt").exists()
 
 
 def test_train_drops_floating_pixels_from_floating_start_on(monkeypatch):

@@ -83,6 +83,9 @@ def _add_train(sub) -> None:
                         "in log depth, e.g. 0.15: oncoming cars (not in the paper; default off)")
     p.add_argument("--floating-start", type=int, metavar="STEP",
                    help="the first training step that drops floating pixels (default 500)")
+    p.add_argument("--contact", type=float, metavar="W",
+                   help="weight of the ground-contact term pulling floating pixels onto the ground beneath them "
+                        "(needs --floating-mask, its margin; not in the paper; default 0 = off)")
     p.add_argument("--rectify", choices=("orb", "gt"), help="weak rectification of the sources (Table 4 WR)")
     p.add_argument("--train-sequences", type=int, help="training videos (scene layouts), frames split over them")
     p.add_argument("--offset", type=int, help="sources at t ± offset frames (more baseline for slow cameras)")
@@ -216,7 +219,8 @@ def _train_config(args: argparse.Namespace):
     cfg = TrainConfig.preset(args.preset, **over)
     loss = {k: v for k, v in dict(profile=args.profile, num_scales=args.num_scales,
                                   w_pose_cycle=args.pose_cycle,
-                                  floating_margin=args.floating_mask).items() if v is not None}
+                                  floating_margin=args.floating_mask, w_contact=args.contact).items()
+            if v is not None}
     loss.update({"w_geometry": 0.0} if args.no_geometry else {})
     loss.update({"use_self_mask": False} if args.no_self_mask else {})
     loss.update({"use_auto_mask": False} if args.no_auto_mask else {})
