@@ -16,7 +16,9 @@ weights (0.99), no auto-mask M_a, batch 2 for 2000 steps, DepthNet's decoder sto
 size, one Gauss-Newton step on each PoseNet pose at pixel stride 2 from step 300, the frames
 stacked through each network (the same computation in less time), and from step 500 the floating
 mask (pixels below the horizon nearer than the ground beneath them leave the loss: the oncoming car
-the loss puts at c/(c+v) of its depth; ``masks.floating_mask``, margin 0.15). Why each, the dated probes
+the loss puts at c/(c+v) of its depth; ``masks.floating_mask``, margin 0.05) with the ground-contact
+term pulling those pixels out onto the ground at their foot (``losses.ground_contact_loss``, weight
+1). Why each, the dated probes
 behind them (seeds and figures), the changes that did not help and the run-to-run spread (eleven
 runs of the recipe before the floating mask: seed 1000 0.084 … 0.097, mean 0.090, sd about 0.005):
 benchmarks/corridor_recipe.md, and book chapter 9.
@@ -33,6 +35,7 @@ Usage: python benchmarks/long_corridor.py [--steps 2000] [--size 96x320] [--num-
                                           [--ema 0.99] [--init-depth D] [--auto-mask] [--batch-size 2]
                                           [--no-half-res-decoder] [--antialias] [--pose-refine N]
                                           [--pose-refine-stride S] [--no-stack-frames] [--pose-passes 1]
+                                          [--floating-mask 0.05] [--floating-start 500] [--contact 1]
 (``--batch-size 4 --steps 800 --no-half-res-decoder``: the recipe before the half-size decoder, 2026-12-18.)
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
@@ -59,7 +62,8 @@ CORRIDOR = dict(height=64, width=224, lr=5e-4, batch_size=4, train_frames=300, v
 RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, num_scales=3, pose_cycle=0.5,
               ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
               half_res_decoder=True, antialias=False, pose_refine=1,
-              pose_refine_stride=2, stack_frames=True, pose_passes=2, floating_margin=0.15, floating_start=500)
+              pose_refine_stride=2, stack_frames=True, pose_passes=2, floating_margin=0.05, floating_start=500,
+              contact=1.0)
 
 
 def recipe_config(**changes):
@@ -70,7 +74,7 @@ def recipe_config(**changes):
 
     from scdepth_mini.train import TrainConfig
     loss_keys = {"num_scales": "num_scales", "pose_cycle": "w_pose_cycle", "pyramid": "pyramid",
-                 "auto_mask": "use_auto_mask", "floating_margin": "floating_margin"}
+                 "auto_mask": "use_auto_mask", "floating_margin": "floating_margin", "contact": "w_contact"}
     r = {**RECIPE, **changes}
     h, w = r.pop("size")
     loss = {loss_keys[k]: r.pop(k) for k in loss_keys}
@@ -103,8 +107,12 @@ def refined(cfg) -> str:
 
 
 def floating(cfg) -> str:
-    """The setting line's words for the floating mask (cfg.loss.floating_margin set)."""
-    return f"floating pixels dropped (margin {cfg.loss.floating_margin} from step {cfg.floating_start}), "
+    """The setting line's words for the floating mask (cfg.loss.floating_margin set) and the
+    ground-contact term (cfg.loss.w_contact)."""
+    m, start, w = cfg.loss.floating_margin, cfg.floating_start, cfg.loss.w_contact
+    if w:
+        return f"floating pixels dropped and pulled onto the ground (margin {m}, weight {w}, from step {start}), "
+    return f"floating pixels dropped (margin {m} from step {start}), "
 
 
 def corridor_run(**options) -> "tuple[dict, dict]":
@@ -204,10 +212,14 @@ def main(argv=None) -> None:
                                            "in log depth (LossConfig.floating_margin; not in the paper; 0: off)")
     ap.add_argument("--floating-start", type=int, default=RECIPE["floating_start"],
                     help="the first step that drops floating pixels (TrainConfig.floating_start)")
+    ap.add_argument("--contact", type=float, default=RECIPE["contact"], metavar="W",
+                    help="weight of the ground-contact term pulling floating pixels onto the ground beneath them "
+                         "(LossConfig.w_contact; not in the paper; 0: off, and off with --floating-mask 0)")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     figures, details = corridor_run(**{**{k: getattr(args, k) for k in RECIPE}, "pose_lr": args.pose_lr or None,
-                                       "floating_margin": args.floating_margin or None})
+                                       "floating_margin": args.floating_margin or None,
+                                       "contact": args.contact if args.floating_margin else 0.0})
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

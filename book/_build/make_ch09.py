@@ -1243,9 +1243,39 @@ the static parts from 0.064 to 0.054. From scratch (the recipe with the mask fro
 0.904), three-video means 0.073 / 0.076 (0.079 / 0.084), δ1 0.937 / 0.930 (0.925 / 0.917). The
 static scene gains (seed 0: 0.058 against 0.063) and the car loses some of it back: masked while it
 floats, it is pulled by smoothness towards what surrounds it and ends up too far more often (own
-AbsRel 0.43 against 0.36). Since 2026-12-24 the benchmark's recipe drops floating pixels; its run is
-the `corridor` record printed in section 5's cells. (The ladder's rungs above were measured before
-this change.)
+AbsRel 0.43 against 0.36). Since 2026-12-24 the benchmark's recipe drops floating pixels (the ladder's
+rungs above were measured before this change).
+
+### Setting floating pixels back on the ground (not in the paper)
+
+A dropped pixel gets no photometric signal at all, so nothing says where the car *should* be; the
+same street prior does. An object standing on the road has, on its upright faces, the depth of the
+road at its foot, and for a floating pixel that is (about) the farthest depth beneath it. The
+ground-contact term `losses.ground_contact_loss(depth, K, margin)` pulls the floating pixels there:
+
+$$L_C = \\frac{1}{N}\\sum_p F(p)\\,\\Big(\\max_{q \\text{ below } p} \\log D(q) - \\log D(p)\\Big),$$
+
+the maximum held fixed (no gradient), so only the floating pixel moves, and only outwards. It is
+`LossConfig(w_contact=1.0)` with the floating mask's margin (`train --floating-mask 0.05 --contact 1`),
+from the same step 500, on the target's depth at each loss scale. Unlike the hinges above it acts on
+pixels the mask has already found, after DepthNet has a shape, and it never pulls the road nearer.
+The mask's margin falls to 0.05 with it: on the true depth of a rendered corridor that still marks
+0.003 % of the pixels (aliasing), the same as 0.15.
+
+In probes (one thread, 2026-12-24, against the recipe with the 0.15 mask alone: seed 1000 0.0886 /
+0.0904, δ1 0.926 / 0.921 on training seeds 0 / 1), the term with margin 0.15 gave 0.0862, δ1 0.930
+(seed 0); with margin 0.05 **0.0819 / 0.0874, δ1 0.941 / 0.929**, three-video means 0.067 / 0.075
+(0.073 / 0.076); the mask at 0.15 and the pull from 0.05 0.0805 / 0.0896. Most of the gain is the
+static scene's (the building façades 0.073 against 0.082), and the car at 7 to 13 m is now about
+right (own AbsRel 0.06 to 0.17 per frame). What remains is the car within 5 m: it passes beside the camera, its
+foot below the image, at 2 to 4 m, and DepthNet cannot go that near. These runs learn about 42 to
+50 m per unit of depth, so the network's least depth, 1/10.01 units, is 4 to 5 m; in the last
+frames of the pass the car sits at that floor, 1.4 to 2.6 times too far, and those five frames
+alone hold about 0.022 of seed 1000's AbsRel (training seed 0). A wider disparity range (20·sigmoid + 0.01, patched,
+started at depth 0.2) gave 0.0712, δ1 0.931 on training seed 0, but collapsed to a flat depth
+(0.426) on seed 1 and gave 0.0976 on seed 2: not adopted. Since 2026-12-24 the benchmark's recipe
+pulls floating pixels onto the ground (margin 0.05, weight 1); its run is the `corridor` record
+printed in section 5's cells.
 """)
 
 md("""
@@ -1284,7 +1314,9 @@ md("""
   level even then: the car and that optimum are what stand between the recipe and AbsRel 0.08.
 * An oncoming car put at $c/(c+v)$ of its depth floats above the road; dropping the pixels that
   float (a street prior, not in the paper) lowered the three-video AbsRel by about 0.007 and
-  raised δ1 by about 0.013 in probes, and the benchmark trains with it.
+  raised δ1 by about 0.013 in probes, and pulling them out onto the ground at their foot lowered
+  seed 1000's AbsRel by about 0.005 more; the benchmark trains with both. What is left is mostly
+  the car within 5 m, nearer than DepthNet's least depth at the scale the run learns.
 * Which of Table 2's and Table 5's claims reproduce in miniature is printed in section 5
   from the measured records, with the spread between seeds next to each gap: at this
   budget, one seed's difference is often smaller than the noise.
