@@ -18,7 +18,7 @@ stacked through each network (the same computation in less time), and from step 
 mask (pixels below the horizon nearer than the ground beneath them leave the loss: the oncoming car
 the loss puts at c/(c+v) of its depth; ``masks.floating_mask``, margin 0.05) with the ground-contact
 term pulling those pixels out onto the ground at their foot (``losses.ground_contact_loss``, weight
-1). Why each, the dated probes
+2). Why each, the dated probes
 behind them (seeds and figures), the changes that did not help and the run-to-run spread (eleven
 runs of the recipe before the floating mask: seed 1000 0.084 … 0.097, mean 0.090, sd about 0.005):
 benchmarks/corridor_recipe.md, and book chapter 9.
@@ -35,7 +35,7 @@ Usage: python benchmarks/long_corridor.py [--steps 2000] [--size 96x320] [--num-
                                           [--ema 0.99] [--init-depth D] [--auto-mask] [--batch-size 2]
                                           [--no-half-res-decoder] [--antialias] [--pose-refine N]
                                           [--pose-refine-stride S] [--no-stack-frames] [--pose-passes 1]
-                                          [--floating-mask 0.05] [--floating-start 500] [--contact 1]
+                                          [--floating-mask 0.05] [--floating-start 500] [--contact 2]
 (``--batch-size 4 --steps 800 --no-half-res-decoder``: the recipe before the half-size decoder, 2026-12-18.)
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
@@ -63,7 +63,7 @@ RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, n
               ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
               half_res_decoder=True, antialias=False, pose_refine=1,
               pose_refine_stride=2, stack_frames=True, pose_passes=2, floating_margin=0.05, floating_start=500,
-              contact=1.0)
+              contact=2.0)
 
 
 def recipe_config(**changes):

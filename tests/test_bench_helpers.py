@@ -79,7 +79,7 @@ def test_bound_partial_rerun_keeps_other_rows_of_the_same_budget(tmp_path, monke
     assert read()["_meta"]["title"].endswith("10 steps at 96x320, means over 3 held-out videos")
 
 
-RECIPE_FLOATING, RECIPE_CONTACT = 0.05, 1.0  # the benchmark recipe's floating-mask margin, ground-contact weight (ch. 9)
+RECIPE_FLOATING, RECIPE_CONTACT = 0.05, 2.0  # the benchmark recipe's floating-mask margin, ground-contact weight (ch. 9)
 
 
 def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_the_recipe(monkeypatch):
