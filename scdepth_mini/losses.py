@@ -148,7 +148,7 @@ def smoothness_loss(depth: torch.Tensor, img: torch.Tensor) -> torch.Tensor:
 
 
 def ground_contact_loss(depth: torch.Tensor, K: torch.Tensor, margin: float) -> torch.Tensor:
-    """The ground-contact term (NOT in the paper): a scalar ≥ 0 that lowers floating pixels onto the ground.
+    """The ground-contact term (NOT in the paper): a scalar ≥ 0 that sets floating pixels back on the ground.
 
     depth: (B,1,H,W) > 0, a frame's predicted depth; K: (B,3,3) or (3,3) its intrinsics at that
     size; margin > 0 in log depth. For the pixels that float (:func:`masks.floating_pixels`: below

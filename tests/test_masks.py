@@ -1,5 +1,5 @@
 """masks.py: the self-discovered mask finds moving objects, the auto-mask static cameras; the floating
-mask and the ground-contact term (losses.ground_contact_loss) find and lower floating pixels."""
+mask and the ground-contact term (losses.ground_contact_loss) find floating pixels and set them back on the ground."""
 import math
 
 import pytest
