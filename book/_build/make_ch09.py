@@ -1274,9 +1274,9 @@ frames of the pass the car sits at that floor, 1.4 to 2.6 times too far, and tho
 alone hold about 0.022 of seed 1000's AbsRel (training seed 0). A wider disparity range (20·sigmoid + 0.01, patched,
 started at depth 0.2) gave 0.0712, δ1 0.931 on training seed 0, but collapsed to a flat depth
 (0.426) on seed 1 and gave 0.0976 on seed 2: not adopted. With weight 1 the term gave 0.0872 /
-0.0890 on training seeds 2 / 3 as well (δ1 0.933 / 0.931); weight 2 gave 0.0782 / 0.0854 on seeds
-0 / 1 (δ1 0.941 / 0.932), both a little lower than weight 1, the three-video means the same (0.068 /
-0.075). Since 2026-12-24 the benchmark's recipe pulls floating pixels onto the ground (margin 0.05,
+0.0890 on training seeds 2 / 3 as well (δ1 0.933 / 0.931); weight 2 gave 0.0782 / 0.0854 / 0.0822 / 0.0890 on seeds
+0 / 1 / 2 / 3 (δ1 0.941 / 0.932 / 0.936 / 0.932; mean 0.0837 against weight 1's 0.0864), the
+three-video means about the same (0.068 / 0.075 / 0.071 / 0.075). Since 2026-12-24 the benchmark's recipe pulls floating pixels onto the ground (margin 0.05,
 weight 2); its run is the `corridor` record printed in section 5's cells (with weight 1 the same
 run gave 0.0807, δ1 0.940: the two weights are not told apart by one run).
 """)
