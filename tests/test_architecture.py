@@ -39,6 +39,7 @@ LAYERS = {
     "slam.mapping": 2,
     "slam.two_view": 2,  # ratio matching, reprojection error, triangulation (the monocular baseline)
     "slam.bundle": 2,  # windowed local bundle adjustment (scipy least_squares)
+    "train_config": 2,  # TrainConfig, its presets and checks (data, objective, models)
     "train": 3,
     "evaluate": 3,  # scdepth-mini eval: a checkpoint on a held-out sequence (uses train's loader)
     "distributed": 2,  # DDP set-up for torchrun (torch only)
@@ -69,6 +70,7 @@ ALLOWED: dict[str, set[str] | None] = {
     "objective": {"geometry", "warp", "masks", "losses"},
     "data": {"geometry"},
     "pose_refine": {"geometry", "warp"},
+    "train_config": {"data", "objective", "models"},
     "models": set(),  # torch only
     # inference runs the networks on images: models plus layers 0-1 (data's normalisation, derotation)
     "inference": {u for u, layer in LAYERS.items() if layer <= 1} | {"models"},
