@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from scdepth_mini import masks, validate
+from scdepth_mini import geometry, masks, validate
 
 C1 = 0.01 ** 2
 C2 = 0.03 ** 2
@@ -188,3 +188,20 @@ def grouped_masked_mean(x: torch.Tensor, mask: torch.Tensor, groups: int,
     else:
         num, den = (x * m).reshape(groups, -1).sum(1), m.reshape(groups, -1).sum(1)
     return torch.where(den > min_count, num / den.clamp_min(1e-12), torch.zeros_like(num))
+
+
+def pose_cycle(T_src_tgt: torch.Tensor, T_tgt_src: torch.Tensor) -> torch.Tensor:
+    """How far the two PoseNet passes of one pair are from being inverses (a scalar ≥ 0).
+
+    T_src_tgt, T_tgt_src: (B,6) Euler pose vectors or (B,3,4)/(B,4,4) matrices of the same
+    pair, target → source and source → target. Returns the mean over the batch and the six
+    components of |ξ(T_src_tgt · T_tgt_src)|, ξ = :func:`~scdepth_mini.geometry.mat_to_pose_vec`
+    (metres in the network's units, and radians): 0 exactly when the two are inverses.
+    Not in the paper: nothing in Eq. 1 ties the two passes together, so each direction can
+    drift on its own (LossConfig.w_pose_cycle turns it into a training term).
+    """
+    A = geometry.as_matrix(T_src_tgt, "T_src_tgt")
+    B = geometry.as_matrix(T_tgt_src, "T_tgt_src")
+    if A.shape[0] != B.shape[0]:
+        raise ValueError(f"T_tgt_src: expected the batch size of T_src_tgt ({A.shape[0]}), got {B.shape[0]}")
+    return geometry.mat_to_pose_vec(A @ B.to(A.dtype)).abs().mean()

@@ -1,4 +1,5 @@
-"""The full SC-Depth objective over a 3-frame snippet (layer 2: uses warp, masks, losses).
+"""The full SC-Depth objective over a 3-frame snippet (layer 2: uses warp, masks, losses; its
+switches and weights, LossConfig, in loss_config).
 
 Eq. 1 of the paper: ``L = α L_P^M + β L_S + γ L_G``. For each source frame the release
 evaluates two directed pairs, target ← source (pose ``T_src_tgt``) and source ← target
@@ -8,88 +9,18 @@ photometric map (Eq. 2) weighted by M_s = 1 − D_diff (Eq. 7, 9), masked means.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Sequence
 
 import torch
 import torch.nn.functional as F
 
 from scdepth_mini import geometry, losses, masks, validate, warp
+from scdepth_mini.loss_config import TABLE2_VARIANTS, LossConfig  # noqa: F401 (re-exported)
+from scdepth_mini.losses import pose_cycle  # noqa: F401 (re-exported: objective.pose_cycle)
 from scdepth_mini.warp import WarpResult
 
 Depths = "torch.Tensor | Sequence[torch.Tensor]"
-
-
-@dataclass(frozen=True)
-class LossConfig:
-    """Switches and weights of the objective. ``LossConfig.official()`` = the authors' release."""
-    w_photo: float = 1.0          # α of Eq. 1
-    w_smooth: float = 0.1         # β of Eq. 1
-    w_geometry: float = 0.5       # γ of Eq. 1 (0 turns L_G off; it is still reported)
-    use_ssim: bool = True         # mix a structural term into the photometric error (Eq. 2)
-    structure: str = "ssim"       # that term: "ssim" (paper) or "ncc" (ablation)
-    ssim_weight: float = 0.85     # 1 − λ of Eq. 2
-    use_self_mask: bool = True    # weight the photometric map by M_s = 1 − D_diff (Eq. 9)
-    use_auto_mask: bool = True    # drop pixels where not moving explains better (Eq. 8)
-    num_scales: int = 1           # depth scales used (coarser ones upsampled, nearest, unless pyramid)
-    pyramid: bool = False         # NOT the release: coarser scales compared at their own size
-                                  # (images area-downsampled, K scaled; SfMLearner's multi-scale)
-    padding_mode: str = "zeros"   # grid_sample padding: "zeros" or "border"
-    profile: str = "clean"        # "clean" or "official" (DESIGN.md's profile table)
-    min_valid: "float | None" = None  # masked-mean guard; None = 0 (clean) / 10000 (official)
-    w_pose_cycle: float = 0.0     # NOT in the paper: weight of the pose-cycle term (0 = off)
-    floating_margin: "float | None" = None  # NOT in the paper: drop floating pixels (masks.floating_mask; None = off)
-    w_contact: float = 0.0        # NOT in the paper: weight of the ground-contact term (losses.ground_contact_loss;
-                                  # needs floating_margin, its margin; 0 = off)
-
-    def __post_init__(self):
-        for name in ("w_photo", "w_smooth", "w_geometry", "ssim_weight", "w_pose_cycle", "w_contact"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"LossConfig.{name}: expected a finite number ≥ 0, got {value!r}")
-        if not 0 <= self.ssim_weight <= 1:
-            raise ValueError(f"LossConfig.ssim_weight: expected a value in [0, 1], got {self.ssim_weight}")
-        validate.choice("LossConfig.structure", self.structure, losses.STRUCTURES)
-        validate.choice("LossConfig.padding_mode", self.padding_mode, warp.PADDING_MODES)
-        validate.choice("LossConfig.profile", self.profile, geometry.PROFILES)
-        if not isinstance(self.num_scales, int) or self.num_scales < 1:
-            raise ValueError(f"LossConfig.num_scales: expected an int ≥ 1, got {self.num_scales!r}")
-        if self.floating_margin is not None:
-            validate.positive_number("LossConfig.floating_margin", self.floating_margin, " or None (off)")
-        elif self.w_contact:
-            raise ValueError(f"LossConfig.w_contact: the ground-contact term needs floating_margin (its margin), "
-                             f"got w_contact {self.w_contact} with floating_margin None")
-
-    @classmethod
-    def official(cls, **overrides) -> "LossConfig":
-        """The release's settings: official profile, weights 1 / 0.1 / 0.5, both masks, SSIM."""
-        return cls(**{"profile": "official", **overrides})
-
-    @property
-    def min_count(self) -> float:
-        """Masked means are 0 unless the channel-expanded mask sum exceeds this."""
-        if self.min_valid is not None:
-            return self.min_valid
-        return 10000 if self.profile == "official" else 0
-
-    def with_(self, **changes) -> "LossConfig":
-        """A copy with some fields changed (the ablation switches)."""
-        return replace(self, **changes)
-
-
-# The paper's Table 2 rows (and its two other ablations) as LossConfig changes; baseline =
-# photometric + smoothness. M_s is never used without L_G: it is derived from L_G's D_diff,
-# and without L_G the photometric term falls by making depths inconsistent (M_s → 0).
-TABLE2_VARIANTS: dict[str, dict] = {
-    "baseline": dict(w_geometry=0.0, use_self_mask=False, use_auto_mask=False),
-    "+L_G": dict(use_self_mask=False, use_auto_mask=False),
-    "+L_G+M_s": dict(use_auto_mask=False),
-    "+L_G+M_a": dict(use_self_mask=False),
-    "full": dict(),
-    "full, NCC": dict(structure="ncc"),
-    "full, multi-scale": dict(num_scales=4),
-}
 
 
 @dataclass(frozen=True)
@@ -130,23 +61,6 @@ class LossTerms:
     pose_cycle: torch.Tensor
     contact: torch.Tensor
     pairs: tuple[PairTerms, ...]
-
-
-def pose_cycle(T_src_tgt: torch.Tensor, T_tgt_src: torch.Tensor) -> torch.Tensor:
-    """How far the two PoseNet passes of one pair are from being inverses (a scalar ≥ 0).
-
-    T_src_tgt, T_tgt_src: (B,6) Euler pose vectors or (B,3,4)/(B,4,4) matrices of the same
-    pair, target → source and source → target. Returns the mean over the batch and the six
-    components of |ξ(T_src_tgt · T_tgt_src)|, ξ = :func:`~scdepth_mini.geometry.mat_to_pose_vec`
-    (metres in the network's units, and radians): 0 exactly when the two are inverses.
-    Not in the paper: nothing in Eq. 1 ties the two passes together, so each direction can
-    drift on its own (LossConfig.w_pose_cycle turns it into a training term).
-    """
-    A = geometry.as_matrix(T_src_tgt, "T_src_tgt")
-    B = geometry.as_matrix(T_tgt_src, "T_tgt_src")
-    if A.shape[0] != B.shape[0]:
-        raise ValueError(f"T_tgt_src: expected the batch size of T_src_tgt ({A.shape[0]}), got {B.shape[0]}")
-    return geometry.mat_to_pose_vec(A @ B.to(A.dtype)).abs().mean()
 
 
 def pair_terms(img_tgt: torch.Tensor, img_src: torch.Tensor, depth_tgt: torch.Tensor,
@@ -261,17 +175,10 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     pairs are computed as two stacks of S·B rows (every target ← source, every source ← target,
     :func:`stacked_pairs`): the per-pair calls' values, in fewer, larger operations.
     """
-    n_src = len(imgs_src)
-    for name, seq in (("depths_src", depths_src), ("T_src_tgt", T_src_tgt), ("T_tgt_src", T_tgt_src)):
-        if len(seq) != n_src:
-            raise ValueError(f"{name}: expected one entry per source image ({n_src}), got {len(seq)}")
-    if n_src == 0:
-        raise ValueError("imgs_src: expected at least one source image, got none")
-    if content_src is not None and len(content_src) != n_src:
-        raise ValueError(f"content_src: expected one entry per source image ({n_src}), got {len(content_src)}")
-    size, (n, up), B = tuple(img_tgt.shape[-2:]), (cfg.num_scales, not cfg.pyramid), img_tgt.shape[0]
-    d_tgt = _scales("depth_tgt", depth_tgt, size, n, up)
-    d_src = [_scales(f"depths_src[{i}]", d, size, n, up) for i, d in enumerate(depths_src)]
+    n_src = _count_sources(imgs_src, depths_src, T_src_tgt, T_tgt_src, content_src)
+    size, B = tuple(img_tgt.shape[-2:]), img_tgt.shape[0]
+    d_tgt = _scales("depth_tgt", depth_tgt, size, cfg.num_scales, not cfg.pyramid)
+    d_src = [_scales(f"depths_src[{i}]", d, size, cfg.num_scales, not cfg.pyramid) for i, d in enumerate(depths_src)]
     for i, d in enumerate(d_src):
         if len(d) != len(d_tgt):
             raise ValueError(f"depths_src[{i}]: expected {len(d_tgt)} scale(s), as depth_tgt gives, got {len(d)}")
@@ -280,17 +187,9 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
                     for name, seq in (("T_src_tgt", T_src_tgt), ("T_tgt_src", T_tgt_src)))
     per_scale, contact = [], []
     for s, dt in enumerate(d_tgt):
-        ds = [d[s] for d in d_src]
-        for i, d in enumerate(ds):
-            if d.shape != dt.shape:
-                raise ValueError(f"depths_src[{i}]: expected the target's scale shapes, got {tuple(d.shape)} "
-                                 f"against {tuple(dt.shape)}")
-        it, is_, Ks, cs = at_size(tuple(dt.shape[-2:]), img_tgt, srcs, K, content, cfg.profile)
-        if cfg.floating_margin is not None:  # NOT in the paper: floating target pixels pulled onto the ground
-            contact.append(losses.ground_contact_loss(dt, Ks, cfg.floating_margin))
-        its, dts, ds, Ks = torch.cat([it] * n_src), torch.cat([dt] * n_src), torch.cat(ds), _repeat_K(Ks, B, n_src)
-        per_scale.append((stacked_pairs(its, is_, dts, ds, fwd_T, Ks, cfg, n_src, content_src=cs),
-                          stacked_pairs(is_, its, ds, dts, bwd_T, Ks, cfg, n_src, content_tgt=cs)))
+        fwd, bwd, c = _scale_pairs(img_tgt, srcs, dt, [d[s] for d in d_src], fwd_T, bwd_T, K, content, cfg)
+        per_scale.append((fwd, bwd))
+        contact += [] if c is None else [c]
     pairs = [p for i in range(n_src) for fwd, bwd in per_scale for p in (fwd[i], bwd[i])]
     photo = torch.stack([p.photo for p in pairs]).sum()
     geometry_term = torch.stack([p.geometry for p in pairs]).sum()
@@ -306,6 +205,38 @@ def snippet_loss(img_tgt: torch.Tensor, imgs_src: Sequence[torch.Tensor], depth_
     if cfg.w_contact:
         total = total + cfg.w_contact * contact
     return LossTerms(total, photo, geometry_term, smooth, cycle, contact, tuple(pairs))
+
+
+def _count_sources(imgs_src, depths_src, T_src_tgt, T_tgt_src, content_src) -> int:
+    """The number of source frames S, every per-source argument checked to hold S entries."""
+    n_src = len(imgs_src)
+    for name, seq in (("depths_src", depths_src), ("T_src_tgt", T_src_tgt), ("T_tgt_src", T_tgt_src)):
+        if len(seq) != n_src:
+            raise ValueError(f"{name}: expected one entry per source image ({n_src}), got {len(seq)}")
+    if n_src == 0:
+        raise ValueError("imgs_src: expected at least one source image, got none")
+    if content_src is not None and len(content_src) != n_src:
+        raise ValueError(f"content_src: expected one entry per source image ({n_src}), got {len(content_src)}")
+    return n_src
+
+
+def _scale_pairs(img_tgt, srcs, dt, ds, fwd_T, bwd_T, K, content, cfg: LossConfig) -> tuple:
+    """One loss scale of :func:`snippet_loss`: the S forward pairs (target ← each source) and the
+    S backward ones (PairTerms lists), and the target's ground-contact term (None when
+    ``cfg.floating_margin`` is None). img_tgt (B,3,H,W); srcs (S·B,3,H,W) and content (S·B,1,H,W)
+    or None stacked; dt (B,1,h,w) and ds, S of them, this scale's depths; fwd_T, bwd_T (S·B,4,4)."""
+    n_src, B = len(ds), img_tgt.shape[0]
+    for i, d in enumerate(ds):
+        if d.shape != dt.shape:
+            raise ValueError(f"depths_src[{i}]: expected the target's scale shapes, got {tuple(d.shape)} "
+                             f"against {tuple(dt.shape)}")
+    it, is_, Ks, cs = at_size(tuple(dt.shape[-2:]), img_tgt, srcs, K, content, cfg.profile)
+    contact = None
+    if cfg.floating_margin is not None:  # NOT in the paper: floating target pixels pulled onto the ground
+        contact = losses.ground_contact_loss(dt, Ks, cfg.floating_margin)
+    its, dts, ds, Ks = torch.cat([it] * n_src), torch.cat([dt] * n_src), torch.cat(ds), _repeat_K(Ks, B, n_src)
+    return (stacked_pairs(its, is_, dts, ds, fwd_T, Ks, cfg, n_src, content_src=cs),
+            stacked_pairs(is_, its, ds, dts, bwd_T, Ks, cfg, n_src, content_tgt=cs), contact)
 
 
 def _stacked_sources(img_tgt, imgs_src, content_src) -> tuple:

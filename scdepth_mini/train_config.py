@@ -14,7 +14,7 @@ from scdepth_mini.data import SCENES
 from scdepth_mini.data.scenes import MAX_DEPTH
 from scdepth_mini.data.sources import check_data_options
 from scdepth_mini.models import depth_to_logit
-from scdepth_mini.objective import LossConfig
+from scdepth_mini.loss_config import LossConfig
 
 # where the warps' poses come from: PoseNet, or (a diagnostic, "what if ego-motion were perfect")
 # the snippet's ground-truth T_src_tgt with its translation in units of half the scene's depth

@@ -27,6 +27,7 @@ LAYERS = {
     "data": 1,
     "slam.frame": 1,
     "losses": 2,
+    "loss_config": 2,  # LossConfig and the Table 2 rows (the objective's settings)
     "objective": 2,  # the snippet objective (Eq. 1) built from losses, masks and warp
     "models": 2,
     "inference": 2,  # depth maps and a video's poses from trained networks (no training code)
@@ -39,7 +40,7 @@ LAYERS = {
     "slam.mapping": 2,
     "slam.two_view": 2,  # ratio matching, reprojection error, triangulation (the monocular baseline)
     "slam.bundle": 2,  # windowed local bundle adjustment (scipy least_squares)
-    "train_config": 2,  # TrainConfig, its presets and checks (data, objective, models)
+    "train_config": 2,  # TrainConfig, its presets and checks (data, loss_config, models)
     "train": 3,
     "evaluate": 3,  # scdepth-mini eval: a checkpoint on a held-out sequence (uses train's loader)
     "distributed": 2,  # DDP set-up for torchrun (torch only)
@@ -67,10 +68,11 @@ ALLOWED: dict[str, set[str] | None] = {
     "warp": {"geometry"},
     "masks": {"geometry"},
     "losses": {"geometry", "warp", "masks"},
-    "objective": {"geometry", "warp", "masks", "losses"},
+    "loss_config": {"geometry", "warp", "losses"},
+    "objective": {"geometry", "warp", "masks", "losses", "loss_config"},
     "data": {"geometry"},
     "pose_refine": {"geometry", "warp"},
-    "train_config": {"data", "objective", "models"},
+    "train_config": {"data", "loss_config", "models"},
     "models": set(),  # torch only
     # inference runs the networks on images: models plus layers 0-1 (data's normalisation, derotation)
     "inference": {u for u, layer in LAYERS.items() if layer <= 1} | {"models"},
