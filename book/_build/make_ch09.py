@@ -1270,10 +1270,20 @@ static scene's (the building façades 0.073 against 0.082), and the car at 7 to 
 right (own AbsRel 0.06 to 0.17 per frame). What remains is the car within 5 m: it passes beside the camera, its
 foot below the image, at 2 to 4 m, and DepthNet cannot go that near. These runs learn about 42 to
 50 m per unit of depth, so the network's least depth, 1/10.01 units, is 4 to 5 m; in the last
-frames of the pass the car sits at that floor, 1.4 to 2.6 times too far, and those five frames
+frames of the pass the car is 1.4 to 2.6 times too far, some of it at that floor, and those five frames
 alone hold about 0.022 of seed 1000's AbsRel (training seed 0). A wider disparity range (20·sigmoid + 0.01, patched,
 started at depth 0.2) gave 0.0712, δ1 0.931 on training seed 0, but collapsed to a flat depth
-(0.426) on seed 1 and gave 0.0976 on seed 2: not adopted. With weight 1 the term gave 0.0872 /
+(0.426) on seed 1 and gave 0.0976 on seed 2: not adopted. Started from the default depth, the same
+range does not lower the floor in metres at all: the runs learned 78 and 101 m per unit (against
+36 to 50), so the least depth stayed at 4 to 5 m. DepthNet learns the same sigmoid outputs whatever
+the range, and PoseNet's translation absorbs the unit: with every term of Eq. 1 blind to scale,
+nothing in the loss prefers one unit over another. Nor is the floor the whole story: in the pass's
+last frame the car's face is predicted at about 6.5 m (true 2.4 m), not at the floor but at the
+depth of the road beside it. So near, its texture is magnified into a nearly uniform green, the
+photometric error barely changes with its depth, and smoothness carries the neighbours' depth over
+it. Showing the network more of such frames (every second training layout started eight frames
+later, so that it ends with the car passing and leaving) made the car worse (own AbsRel 0.50 and
+0.69 against 0.29 and 0.43). With weight 1 the term gave 0.0872 /
 0.0890 on training seeds 2 / 3 as well (δ1 0.933 / 0.931); weight 2 gave 0.0782 / 0.0854 / 0.0822 / 0.0890 on seeds
 0 / 1 / 2 / 3 (δ1 0.941 / 0.932 / 0.936 / 0.932; mean 0.0837 against weight 1's 0.0864), the
 three-video means about the same (0.068 / 0.075 / 0.071 / 0.075). Since 2026-12-24 the benchmark's recipe pulls floating pixels onto the ground (margin 0.05,
