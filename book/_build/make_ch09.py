@@ -1286,7 +1286,9 @@ later, so that it ends with the car passing and leaving) made the car worse (own
 0.69 against 0.29 and 0.43). With weight 1 the term gave 0.0872 /
 0.0890 on training seeds 2 / 3 as well (δ1 0.933 / 0.931); weight 2 gave 0.0782 / 0.0854 / 0.0822 / 0.0890 on seeds
 0 / 1 / 2 / 3 (δ1 0.941 / 0.932 / 0.936 / 0.932; mean 0.0837 against weight 1's 0.0864), the
-three-video means about the same (0.068 / 0.075 / 0.071 / 0.075). Since 2026-12-24 the benchmark's recipe pulls floating pixels onto the ground (margin 0.05,
+three-video means about the same (0.068 / 0.075 / 0.071 / 0.075). Two more seeds of the same recipe, 4 and 5,
+gave 0.0952 and 0.1062 (δ1 0.925, 0.914): over six seeds the mean is 0.0894 and one run of six is
+below 0.08, so a single run's figure, the benchmark's included, is one draw from a wide spread. Since 2026-12-24 the benchmark's recipe pulls floating pixels onto the ground (margin 0.05,
 weight 2); its run is the `corridor` record printed in section 5's cells (with weight 1 the same
 run gave 0.0807, δ1 0.940: the two weights are not told apart by one run).
 """)
