@@ -31,8 +31,8 @@ from scdepth_mini.objective import snippet_loss
 from scdepth_mini.pose_refine import refine_snippet_poses
 from scdepth_mini.metrics import depth_errors
 from scdepth_mini.models import DepthNet, PoseNet, frames_apart
-from scdepth_mini.train_config import POSE_SOURCES, PRESETS, TrainConfig, gt_pose_unit  # noqa: F401 (re-exported)
-from scdepth_mini.train_config import _check_pose_passes
+from scdepth_mini.train_config import POSE_SOURCES, PRESETS, gt_pose_unit  # noqa: F401 (re-exported)
+from scdepth_mini.train_config import TrainConfig, check_pose_passes
 
 CHECKPOINT_VERSION = 1
 
@@ -81,7 +81,7 @@ class SnippetModel(torch.nn.Module):
                  pose_passes: int = 2):
         super().__init__()
         validation.flag("stack_frames", stack_frames)
-        _check_pose_passes("pose_passes", pose_passes)
+        check_pose_passes("pose_passes", pose_passes)
         self.depth_net, self.pose_net, self.stack_frames = depth_net, pose_net, stack_frames
         self.pose_passes = pose_passes
 

@@ -93,7 +93,7 @@ class TrainConfig:
         validation.flag("TrainConfig.half_res_decoder", self.half_res_decoder)
         validation.flag("TrainConfig.antialias", self.antialias)
         validation.flag("TrainConfig.stack_frames", self.stack_frames)
-        _check_pose_passes("TrainConfig.pose_passes", self.pose_passes)
+        check_pose_passes("TrainConfig.pose_passes", self.pose_passes)
         if self.rectify not in (None, "orb", "gt"):
             raise ValueError(f"TrainConfig.rectify: expected None, 'orb' or 'gt', got {self.rectify!r}")
         if self.pose_source not in POSE_SOURCES:
@@ -141,7 +141,7 @@ PRESETS = {
 }
 
 
-def _check_pose_passes(name: str, passes) -> None:
+def check_pose_passes(name: str, passes) -> None:
     """``passes`` must be the int 1 or 2 (PoseNet passes per pair); else a ValueError naming ``name``."""
     if isinstance(passes, bool) or not isinstance(passes, int) or passes not in (1, 2):
         raise ValueError(f"{name}: expected 1 (one PoseNet pass per pair, the reverse pose its inverse) "
