@@ -18,9 +18,7 @@ stacked through each network (the same computation in less time), and from step 
 mask (pixels below the horizon nearer than the ground beneath them leave the loss: the oncoming car
 the loss puts at c/(c+v) of its depth; ``masks.floating_mask``, margin 0.05) with the ground-contact
 term pulling those pixels out onto the ground at their foot (``losses.ground_contact_loss``, weight
-2). Since 2026-12-24 the refinement's correction, the contact term's ground and the pose cycle's
-translation are taken relative to the scene's scale in the gradients (the same values): no term
-then prefers a unit of depth (``benchmarks/scale_slopes.py``). Why each, the dated probes
+2). Why each, the dated probes
 behind them (seeds and figures), the changes that did not help and the run-to-run spread (eleven
 runs of the recipe before the floating mask: seed 1000 0.084 … 0.097, mean 0.090, sd about 0.005):
 benchmarks/corridor_recipe.md, and book chapter 9.

@@ -6,10 +6,9 @@ prefers one unit (metres per depth unit) over another. A term that is not blind 
 steers the unit the networks drift to. This script loads a checkpoint, puts s = log f on the
 outputs of both networks (depths × e^s, translations × e^s) and prints, for each weighted term of
 the corridor benchmark's loss, dL/ds at s = 0 by autograd — the slope training's gradient sees —
-averaged over training batches: with PoseNet's poses, with the refined ones (the correction D
-held fixed, as training holds it, its translation tied to PoseNet's: ``pose_refine.scale_tied``),
-and with D held in the network's unit, the form before 2026-12-24. dL/ds > 0: the term pulls the
-depths nearer (a larger unit in metres), < 0: further. Book chapter 9 ("What sets the unit") reads the figures.
+averaged over training batches, with PoseNet's poses and with the refined ones (the correction D
+held fixed, in the network's unit, as training holds it). dL/ds > 0: the term pulls the depths
+nearer (a larger unit in metres), < 0: further. Book chapter 9 ("What sets the unit") reads the figures.
 
 Usage: python benchmarks/scale_slopes.py [--checkpoint PATH] [--batches 12]
 (default: the shipped corridor checkpoint, with the benchmark recipe's loss switches).
@@ -92,21 +91,12 @@ def main(argv=None) -> dict:
     depth_net, pose_net, cfg = load_checkpoint(path)
     cfg = recipe_loss(cfg)
     print(f"{path}: {cfg.height}x{cfg.width}, {cfg.loss.num_scales} scale(s); d(weight·term)/ds, mean ± standard error")
-    import scdepth_mini.pose_refine as pose_refine
-    result, tied = {}, pose_refine.scale_tied
-    modes = (("plain", "PoseNet's poses", False, tied),
-             ("refined", "the refined poses (D held fixed, its translation tied to PoseNet's length)", True, tied),
-             ("refined_held_in_units", "the refined poses, D held in the network's unit (the form before 2026-12-24)",
-              True, lambda D, T: D))
-    try:
-        for key, title, refine, tie in modes:
-            pose_refine.scale_tied = tie
-            result[key] = got = slopes(depth_net, pose_net, cfg, args.batches, refine)
-            print(title)
-            for k, (m, se) in got.items():
-                print(f"  {k:10s} {m:+.3e} ± {se:.1e}")
-    finally:
-        pose_refine.scale_tied = tied
+    result = {}
+    for refine in (False, True):
+        result["refined" if refine else "plain"] = got = slopes(depth_net, pose_net, cfg, args.batches, refine)
+        print("the refined poses (the correction D held fixed, in the network's unit)" if refine else "PoseNet's poses")
+        for k, (m, se) in got.items():
+            print(f"  {k:10s} {m:+.3e} ± {se:.1e}")
     out = Path("outputs") / "scale_slopes.json"
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({"checkpoint": str(path), **result}, indent=1))

@@ -155,17 +155,10 @@ def ground_contact_loss(depth: torch.Tensor, K: torch.Tensor, margin: float) -> 
     the horizon and nearer, by more than ``margin``, than the farthest pixel beneath them) the mean
     over all B·H·W pixels of ``b − log D``, ``b`` the log of that farthest depth beneath, held fixed
     (no gradient): it pushes a floating pixel's depth out to the ground at its foot, where an
-    object standing there has its depth. 0 when nothing floats. ``b`` is held fixed relative to
-    the frame's scale: it moves with the image's mean log depth (``b + m − sg(m)``, the same
-    value), so the term has no slope along a global scale of the depth and cannot push the whole
-    scene further, only the floating pixels against the rest (a ``b`` held in the network's units
-    did: it drifted the learned unit, benchmarks/scale_slopes.py, book ch09).
+    object standing there has its depth. 0 when nothing floats.
     """
     floats, beneath = masks.floating_pixels(depth, K, margin)
-    log_d = depth.clamp(min=1e-12).log()
-    mean = log_d.mean((1, 2, 3), keepdim=True)
-    ground = beneath + (mean - mean.detach())  # the same value; moves with the frame's global scale
-    gap = torch.where(floats, ground - log_d, torch.zeros_like(depth))
+    gap = torch.where(floats, beneath - depth.clamp(min=1e-12).log(), torch.zeros_like(depth))
     return gap.mean()
 
 
@@ -205,15 +198,10 @@ def pose_cycle(T_src_tgt: torch.Tensor, T_tgt_src: torch.Tensor) -> torch.Tensor
     components of |ξ(T_src_tgt · T_tgt_src)|, ξ = :func:`~scdepth_mini.geometry.mat_to_pose_vec`
     (metres in the network's units, and radians): 0 exactly when the two are inverses.
     Not in the paper: nothing in Eq. 1 ties the two passes together, so each direction can
-    drift on its own (LossConfig.w_pose_cycle turns it into a training term). The translation
-    residual is in the network's unit, so it would favour a smaller one; its gradient is taken
-    relative to the pair's step length s (mean of the two translations' lengths): the value times
-    ``sg(s)/s``, the same value, with no slope along a global scale of depth and translation.
+    drift on its own (LossConfig.w_pose_cycle turns it into a training term).
     """
     A = geometry.as_matrix(T_src_tgt, "T_src_tgt")
     B = geometry.as_matrix(T_tgt_src, "T_tgt_src")
     if A.shape[0] != B.shape[0]:
         raise ValueError(f"T_tgt_src: expected the batch size of T_src_tgt ({A.shape[0]}), got {B.shape[0]}")
-    xi = geometry.mat_to_pose_vec(A @ B.to(A.dtype)).abs()
-    step = (0.5 * (A[:, :3, 3].norm(dim=-1) + B[:, :3, 3].norm(dim=-1))).clamp(min=1e-12)[:, None]
-    return torch.cat([xi[:, :3] * (step.detach() / step), xi[:, 3:]], 1).mean()
+    return geometry.mat_to_pose_vec(A @ B.to(A.dtype)).abs().mean()

@@ -6,7 +6,7 @@ the walls bent to fit it. Before the loss, :func:`refine_pose` moves each predic
 (near) the minimum of the photometric residual with the current depth held (direct image
 alignment, as in DSO / LSD-SLAM), and the loss is taken at the refined pose
 (``TrainConfig.pose_refine``). The correction is a constant: gradients still reach PoseNet
-through ``correction @ T``, its translation tied to T's length (:func:`scale_tied`).
+through ``correction @ T``.
 
 Residual: ``r = I_src(π(K · exp(δ) T X)) − I_tgt`` over every valid pixel and channel, with
 X = D_tgt · K⁻¹[u, v, 1]ᵀ; δ = (t, ω) a left perturbation (the Euler pose vector near 0,
@@ -164,8 +164,7 @@ def refine_snippet_poses(img_tgt: torch.Tensor, imgs_src: list, depth_tgt, depth
     the view it warps from: per source, ``T_src_tgt`` with ``depth_tgt`` and ``T_tgt_src`` with
     that source's depth. Depths are (B,1,H,W) or lists over scales (index 0 full size); poses
     (B,6)/(B,4,4). Returns (refined T_src_tgt list, refined T_tgt_src list) as ``D @ T``
-    (B,4,4), differentiable in T (D's translation tied to T's length, :func:`scale_tied`);
-    ``stride`` as :func:`refine_pose`'s. The 2S pairs are refined in
+    (B,4,4), differentiable in T; ``stride`` as :func:`refine_pose`'s. The 2S pairs are refined in
     one call, stacked along the batch (each element's steps are its own: the same corrections
     as one call per pair, in fewer, larger operations). A weakly rectified source's black border
     is not masked out here (the Cauchy weights make its large residuals count little)."""
@@ -178,17 +177,5 @@ def refine_snippet_poses(img_tgt: torch.Tensor, imgs_src: list, depth_tgt, depth
     D = refine_pose(torch.cat([img_tgt] * S + list(imgs_src)), torch.cat(list(imgs_src) + [img_tgt] * S),
                     torch.cat([full(depth_tgt)] * S + [full(d) for d in depths_src]), T,
                     geometry.intrinsics(K, B).repeat(2 * S, 1, 1), iters, profile=profile, stride=stride)
-    refined = list((scale_tied(D, T) @ T).split(B))
+    refined = list((D @ T).split(B))
     return refined[:S], refined[S:]
-
-
-def scale_tied(D: torch.Tensor, T: torch.Tensor) -> torch.Tensor:
-    """The correction D (B,4,4) with its translation tied to the length of T's (B,4,4): the same
-    values, but in the gradient D's translation is ``t_D · |t_T| / sg(|t_T|)``, so it scales with
-    T (and the depth) under a global scale. Held in the network's units instead, the correction
-    gives the loss at ``D @ T`` a slope along that scale (a damped step's leftover gradient lies
-    along t_D, and shrinking the scene makes t_D count for more): it pulled the learned unit
-    towards DepthNet's least depth (benchmarks/scale_slopes.py, book ch09)."""
-    length = T[:, :3, 3].norm(dim=-1).clamp(min=1e-12)[:, None, None]
-    top = torch.cat([D[:, :3, :3], D[:, :3, 3:] * (length / length.detach())], 2)
-    return torch.cat([top, D[:, 3:]], 1)

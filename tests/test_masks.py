@@ -147,14 +147,9 @@ def test_ground_contact_of_a_floating_box_is_its_log_gap_to_the_ground_at_its_fo
     loss = ground_contact_loss(depth, K_FLOAT, 0.15)
     assert float(loss.detach()) == pytest.approx(44 * gap / 256, rel=1e-6)
     loss.backward()
-    # d/dD of the mean of (b + m − sg(m) − log D) over the 44 floating pixels, m the image's mean log
-    # depth: −1/(N·D) on each floating pixel, and +(44/N)·(1/256)/D on every pixel (the ground moves
-    # with the frame's scale): along a global scale the two cancel
-    floating = torch.zeros(32, 8)
-    floating[16:27, BOX_COLS] = 1.0
-    expected = (44 / 256 - floating) / (256 * depth.detach()[0, 0])
+    expected = torch.zeros(32, 8)
+    expected[16:27, BOX_COLS] = -1 / (256 * 0.6 * FOCAL * CAMERA_HEIGHT / (BOX_BASE - CY))  # d(−log D)/dD / N
     assert torch.allclose(depth.grad[0, 0], expected, rtol=1e-5, atol=0)
-    assert abs(float((depth.grad * depth.detach()).sum())) < 1e-6  # no slope along the scale
 
 
 def test_descending_ground_contact_sets_the_floating_box_back_on_the_ground():

@@ -346,11 +346,7 @@ def test_pose_cycle_is_zero_for_inverses_and_composes_known_motions():
     assert float(pose_cycle(turn, 2 * turn)) == pytest.approx(0.3 / 6, abs=1e-12)
     a = (0.05 * torch.randn(2, 6, generator=g, dtype=torch.float64)).requires_grad_()
     b = (0.05 * torch.randn(2, 6, generator=g, dtype=torch.float64)).requires_grad_()
-    # the value's own gradient in the rotations (the translations' is taken relative to the step
-    # length: tests/test_scale_blind.py)
-    ta, tb = a[:, :3].detach(), b[:, :3].detach()
-    rot = (a[:, 3:].detach().clone().requires_grad_(), b[:, 3:].detach().clone().requires_grad_())
-    assert torch.autograd.gradcheck(lambda ra, rb: pose_cycle(torch.cat([ta, ra], 1), torch.cat([tb, rb], 1)), rot)
+    assert torch.autograd.gradcheck(pose_cycle, (a, b))
     with pytest.raises(ValueError, match="T_tgt_src: expected the batch size of T_src_tgt"):
         pose_cycle(a, b[:1])
     with pytest.raises(ValueError, match="T_src_tgt: expected a pose of shape"):

@@ -6,7 +6,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from scdepth_mini import LossConfig, geometry, snippet_loss
+from scdepth_mini import LossConfig, geometry, masks, snippet_loss
 from scdepth_mini.pose_refine import refine_snippet_poses
 
 CFG = LossConfig(use_auto_mask=False, num_scales=2, pyramid=True, floating_margin=0.05, min_valid=0)
@@ -60,56 +60,46 @@ def slopes(terms, s, names=("photo", "geometry", "smooth", "contact", "pose_cycl
     return {n: float(torch.autograd.grad(getattr(terms, n), s, retain_graph=True)[0]) for n in names}
 
 
-def test_no_term_has_a_slope_along_the_scale():
-    """Euler's theorem for a function of degree 0: Σ x·∂L/∂x = 0, so nothing in the loss prefers
-    one unit over another. The ground-contact term holds the ground beneath a floating pixel fixed
-    relative to the frame's scale, and the pose cycle weighs its translation residual relative to
-    the pair's step length, so their gradients have no slope along the scale either (with the
-    ground held in the network's units the contact term's slope would be minus the share of
-    floating pixels; the cycle's, its translation residual)."""
+def test_only_the_contact_term_and_the_pose_cycle_have_a_slope_along_the_scale():
+    """Euler's theorem for a function of degree 0: Σ x·∂L/∂x = 0, so no term of Eq. 1 prefers one
+    unit over another. Two additions (not in the paper) do: the ground-contact term holds the ground
+    beneath a floating pixel fixed in the network's unit, so along the scale its slope is minus the
+    share of floating pixels (averaged over the loss scales: it pushes the whole scene further);
+    the pose cycle's translation residual is in that unit, so its slope is that residual's mean
+    share (it pulls the scene nearer)."""
     imgs, depths, poses, K = snippet()
     s = torch.zeros((), dtype=torch.float64, requires_grad=True)
     terms = loss_at(s, imgs, depths, poses, K)
-    assert float(terms.contact.detach()) > 1e-3 and float(terms.pose_cycle.detach()) > 1e-4
+    got = slopes(terms, s)
     tol = {"smooth": 1e-6}  # smoothness divides by the mean depth + 1e-7
-    for name, slope in slopes(terms, s).items():
-        assert abs(slope) < tol.get(name, 1e-9) * float(getattr(terms, name).detach()), (name, slope)
+    for name in ("photo", "geometry", "smooth"):
+        assert abs(got[name]) < tol.get(name, 1e-9) * float(getattr(terms, name).detach()), (name, got[name])
+    Ks = [K, geometry.scale_intrinsics(K, 0.5, 0.5, "clean")]
+    floating = [masks.floating_pixels(d, k, CFG.floating_margin)[0].double().mean()
+                for d, k in zip([depths[1], F.avg_pool2d(depths[1], 2)], Ks)]
+    assert float(floating[0]) > 0.01
+    assert got["contact"] == pytest.approx(-float(sum(floating)) / 2, rel=1e-9)
+    trans, _ = cycle_parts(poses)
+    expected = sum(torch.cat([t, torch.zeros_like(t)], 1).mean() for t in trans)
+    assert got["pose_cycle"] == pytest.approx(float(expected), rel=1e-9)
 
 
-def test_the_refined_poses_leave_the_loss_without_a_slope_along_the_scale():
-    """The refinement's correction D is a constant for the gradient; its translation is tied to
-    the length of PoseNet's (pose_refine.scale_tied), so scaling depth and translation leaves the
-    loss at D @ T flat. Held in the network's units, D gives the photometric term a slope."""
+def test_the_refinement_held_in_units_gives_the_loss_a_slope_along_the_scale():
+    """The refinement's correction D is a constant for the gradient, held in the network's unit:
+    scale depth and PoseNet's translation and D's translation stays, so the loss at D @ T is no
+    longer flat along the scale (on the corridor recipe's networks it pulls the scene nearer,
+    benchmarks/scale_slopes.py). With PoseNet's own poses the same loss is flat."""
     imgs, depths, poses, K = snippet(b=1)
+    cfg = LossConfig(use_auto_mask=False, min_valid=0)
     s = torch.zeros((), dtype=torch.float64, requires_grad=True)
     f = torch.exp(s)
     scaled = [d * f for d in depths]
     moved = [torch.cat([P[:, :3] * f, P[:, 3:]], 1) for P in poses]
+    plain = snippet_loss(imgs[1], [imgs[0], imgs[2]], scaled[1], [scaled[0], scaled[2]], moved[:2], moved[2:], K, cfg)
+    assert abs(slopes(plain, s, ("photo",))["photo"]) < 1e-9 * float(plain.photo.detach())
     fwd, bwd = refine_snippet_poses(imgs[1], [imgs[0], imgs[2]], scaled[1], [scaled[0], scaled[2]],
                                     moved[:2], moved[2:], K, 1)
     D = [F_.detach() @ torch.linalg.inv(geometry.as_matrix(P)) for F_, P in zip(fwd + bwd, poses)]
     assert max(float((d - torch.eye(4, dtype=d.dtype)).abs().max()) for d in D) > 1e-4  # it corrected
-    cfg = LossConfig(use_auto_mask=False, min_valid=0)
-    terms = snippet_loss(imgs[1], [imgs[0], imgs[2]], scaled[1], [scaled[0], scaled[2]], fwd, bwd, K, cfg)
-    got = slopes(terms, s, ("photo", "geometry"))
-    assert all(abs(v) < 1e-9 * float(getattr(terms, n).detach()) for n, v in got.items()), got
-    # the same correction held in units: the loss at D @ T(s) has a slope
-    held = [d.detach() @ geometry.as_matrix(P) for d, P in zip(D, moved)]
-    terms = snippet_loss(imgs[1], [imgs[0], imgs[2]], scaled[1], [scaled[0], scaled[2]], held[:2], held[2:], K, cfg)
-    assert abs(slopes(terms, s, ("photo",))["photo"]) > 1e-6
-
-
-def test_a_camera_that_does_not_move_keeps_finite_gradients():
-    """Zero translations: the step lengths the cycle and the refinement's tie divide by are 0."""
-    from scdepth_mini.losses import pose_cycle
-    from scdepth_mini.pose_refine import scale_tied
-    a, b = torch.zeros(2, 6, requires_grad=True), torch.zeros(2, 6, requires_grad=True)
-    pose_cycle(a, b).backward()
-    assert torch.isfinite(a.grad).all() and torch.isfinite(b.grad).all()
-    x = torch.zeros(1, 6, requires_grad=True)
-    D = geometry.pose_vec_to_mat(torch.tensor([[0.1, 0.0, 0.0, 0.0, 0.0, 0.01]]))
-    T = geometry.pose_vec_to_mat(x)
-    out = scale_tied(D, T)
-    assert torch.equal(out, D)  # the same values
-    (out @ T).sum().backward()
-    assert torch.isfinite(x.grad).all()
+    refined = snippet_loss(imgs[1], [imgs[0], imgs[2]], scaled[1], [scaled[0], scaled[2]], fwd, bwd, K, cfg)
+    assert abs(slopes(refined, s, ("photo",))["photo"]) > 1e-6

@@ -1277,7 +1277,8 @@ started at depth 0.2) gave 0.0712, δ1 0.931 on training seed 0, but collapsed t
 range does not lower the floor in metres at all: the runs learned 78 and 101 m per unit (against
 36 to 50), so the least depth stayed at 4 to 5 m. DepthNet learns the same sigmoid outputs whatever
 the range, and PoseNet's translation absorbs the unit: with every term of Eq. 1 blind to scale,
-nothing in the loss prefers one unit over another. Nor is the floor the whole story: in the pass's
+no term of Eq. 1 prefers one unit over another (but two of the recipe's additions do, the next section
+shows). Nor is the floor the whole story: in the pass's
 last frame the car's face is predicted at about 6.5 m (true 2.4 m), not at the floor but at the
 depth of the road beside it. So near, its texture is magnified into a nearly uniform green, the
 photometric error barely changes with its depth, and smoothness carries the neighbours' depth over
@@ -1291,6 +1292,97 @@ gave 0.0952 and 0.1062 (δ1 0.925, 0.914): over six seeds the mean is 0.0894 and
 below 0.08, so a single run's figure, the benchmark's included, is one draw from a wide spread. Since 2026-12-24 the benchmark's recipe pulls floating pixels onto the ground (margin 0.05,
 weight 2); its run is the `corridor` record printed in section 5's cells (with weight 1 the same
 run gave 0.0807, δ1 0.940: the two weights are not told apart by one run).
+""")
+
+md("""
+### What sets the unit (not in the paper)
+
+Multiply every depth and every translation by the same $f$: each warp lands on the same pixel, so
+the photometric, geometry and smoothness terms keep their value. A function that keeps its value
+under $x \\to f x$ has, by Euler's theorem, no slope along that direction: $\\sum_i x_i\\,\\partial L/\\partial x_i = 0$.
+Nothing in Eq. 1 prefers one unit (metres per depth unit) over another, and training drifts along
+that flat valley only where some term is *not* blind to the scale. Three of the recipe's
+additions are not, in their gradients:
+
+* the pose refinement's correction $D$ is a constant for the gradient, held in the network's
+  unit: shrink the scene and that fixed translation counts for more, continuing the damped
+  Gauss-Newton step, so the refined loss slopes towards a *nearer* scene;
+* the ground-contact term holds the ground beneath a floating pixel fixed, in the same unit: its
+  pull on the floating pixels is also a push of the whole scene *further*;
+* the pose cycle's translation residual is in the network's unit: a small pull *nearer*.
+
+The cell below measures it: $s = \\log f$ on both networks' outputs, $dL/ds$ by autograd for each
+weighted term, on the shipped corridor checkpoint with the recipe's loss switches, with PoseNet's
+poses and with the refined ones (`benchmarks/scale_slopes.py` prints the same for any checkpoint;
+`tests/test_scale_blind.py` checks which terms are blind).
+""")
+
+code("""
+from scdepth_mini.data.snippets import step_batches
+from scdepth_mini.data.sources import training_datasets
+from scdepth_mini.train import SnippetModel, snippet_terms
+
+depth_s, pose_s, cfg_s = load_checkpoint(shipped_checkpoint("corridor"))
+cfg_s = replace(cfg_s, train_frames=30 if FAST else 150, train_sequences=2 if FAST else 10, pose_refine=1,
+                pose_refine_stride=2, loss=replace(cfg_s.loss, w_pose_cycle=0.5, floating_margin=0.05, w_contact=2.0))
+slope_data, _ = training_datasets(cfg_s)
+s = torch.zeros((), requires_grad=True)
+
+class OnScale(torch.nn.Module):
+    \"\"\"Both networks' outputs with every depth and translation multiplied by exp(s).\"\"\"
+    def __init__(self, model):
+        super().__init__()
+        self.model = model
+    def forward(self, img_tgt, imgs_src):
+        d, ds, p, pi = self.model(img_tgt, imgs_src)
+        f = s.exp()
+        move = lambda P: torch.cat([P[:, :3] * f, P[:, 3:]], 1)
+        return d * f, [x * f for x in ds], [move(P) for P in p], [move(P) for P in pi]
+
+def slope_table(batches, refine):
+    model = OnScale(SnippetModel(depth_s, pose_s).train())
+    w = {"photo": 1.0, "geometry": cfg_s.loss.w_geometry, "smooth": cfg_s.loss.w_smooth,
+         "pose_cycle": cfg_s.loss.w_pose_cycle, "contact": cfg_s.loss.w_contact}
+    got = {k: [] for k in w}
+    for _, batch in zip(range(batches), step_batches(slope_data, 2, 0, range(batches), lambda x: x, 0)):
+        terms = snippet_terms(model, batch, cfg_s, "cpu", refine=refine)
+        for k in w:
+            got[k].append(float(torch.autograd.grad(w[k] * getattr(terms, k), s, retain_graph=True)[0]))
+    return {k: np.mean(v) for k, v in got.items()}
+
+plain, refined = (slope_table(3 if FAST else 12, refine) for refine in (False, True))
+print(f"{'term':10s}  dL/ds, PoseNet's poses   refined poses")
+for k in plain:
+    print(f"{k:10s}  {plain[k]:+.1e}               {refined[k]:+.1e}")
+""")
+
+md("""
+Photometric, geometry and smoothness have no slope with PoseNet's poses (rounding only); at the
+refined poses the photometric term slopes upwards (twelve batches of the recipe's frames in
+`benchmarks/scale_slopes.py`: $+6.8\\cdot10^{-3}$; on the recipe's own networks $+2.8\\cdot10^{-2}$),
+and the contact term downwards wherever pixels float ($-9.4\\cdot10^{-3}$ there, $-2\\cdot10^{-2}$ on
+the recipe's networks; the few frames of the cell's fast mode may have none): two of our own
+additions pulling the unit in opposite directions, the refinement the stronger. That is why a
+wider disparity range did not lower the least depth in metres: the refinement took the scene down
+to the new floor. On the recipe's seed-4 network the road in the image's bottom row, 5.8 m away,
+sat at 1.16× DepthNet's least depth.
+
+Take the slopes out of the gradients and keep every value (probes, patched: the refinement's
+translation times $|t_T| / \\mathrm{sg}(|t_T|)$, the contact term's ground moved with the frame's
+mean log depth, the cycle's translation residual weighed relative to the pair's step length) and
+the unit is the start's and the data's: 26 to 43 m per unit instead of 36 to 50. Tying the
+refinement alone let the contact term run away with it (6.8 and 25.8 m per unit). But it is not
+better. All three tied gave seed 1000 0.0757 / 0.0926 / 0.0779 / 0.0829 / 0.1046 / 0.0882 on training
+seeds 0 to 5, mean 0.0870 against the recipe's 0.0894, δ1 mean 0.927 against 0.930; a second form
+(the cycle weighed per pair) 0.1032 / 0.0787 / 0.0915 / 0.1016 on seeds 1 to 4, mean 0.0938 against
+0.0880, δ1 0.923 against 0.931, and in the benchmark's own run (seed 0, two threads) 0.0744 — the
+only benchmark run under 0.08 — with δ1 0.9297, just short of 0.93. The floor had been doing
+something useful: at 4 to 5 m it also kept the oncoming car at 3 to 6 m from its loss minimum,
+$c/(c+v)$ of its depth, *nearer* than it is. With the unit free the car went there (log bias
+−0.21 to −0.46 at 3 to 6 m, against +0.21 at 3 to 4 m and −0.18 from 5 m in a run of the
+recipe), and its pixels failed δ1.
+The recipe keeps the pull. A prior that holds an oncoming car off its too-near minimum on
+purpose, rather than by the accident of where the unit settles, is the open question.
 """)
 
 md("""
@@ -1331,7 +1423,12 @@ md("""
   float (a street prior, not in the paper) lowered the three-video AbsRel by about 0.007 and
   raised δ1 by about 0.013 in probes, and pulling them out onto the ground at their foot lowered
   seed 1000's AbsRel by about 0.005 more; the benchmark trains with both. What is left is mostly
-  the car within 5 m, nearer than DepthNet's least depth at the scale the run learns.
+  the car within 5 m, passing beside the camera with little texture to hold on to.
+* Eq. 1 is blind to a global scale, so any term that is not steers the unit the networks learn:
+  our pose refinement pulls the scene down to DepthNet's least depth and the ground-contact term
+  pushes it away. Taking that slope out of their gradients leaves the unit to the start and the
+  data, but over several seeds it was no better: the floor it removes also held the oncoming car
+  off its too-near loss minimum.
 * Which of Table 2's and Table 5's claims reproduce in miniature is printed in section 5
   from the measured records, with the spread between seeds next to each gap: at this
   budget, one seed's difference is often smaller than the noise.
