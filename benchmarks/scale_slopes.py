@@ -8,7 +8,8 @@ outputs of both networks (depths × e^s, translations × e^s) and prints, for ea
 the corridor benchmark's loss, dL/ds at s = 0 by autograd — the slope training's gradient sees —
 averaged over training batches, with PoseNet's poses and with the refined ones (the correction D
 held fixed, in the network's unit, as training holds it). dL/ds > 0: the term pulls the depths
-nearer (a larger unit in metres), < 0: further. Book chapter 9 ("What sets the unit") reads the figures.
+nearer (a larger unit in metres), < 0: further. Book chapter 9 ("What sets the unit") reads
+the figures.
 
 Usage: python benchmarks/scale_slopes.py [--checkpoint PATH] [--batches 12]
 (default: the shipped corridor checkpoint, with the benchmark recipe's loss switches).

@@ -292,3 +292,17 @@ def test_depth_floor_share_counts_the_pixels_at_depthnets_least_depth():
     assert surfaces.depth_floor_share(pred, mask) == pytest.approx(0.5)
     with pytest.raises(ValueError, match="of one size"):
         surfaces.depth_floor_share(pred, mask[:, :2])
+
+
+def test_scale_slopes_scales_depth_and_translation_together():
+    """benchmarks/scale_slopes.py: with PoseNet's poses the paper's terms have no slope along its
+    scale (so its wrapper scales every depth and translation alike), the pose cycle's is > 0."""
+    import scale_slopes
+    from scdepth_mini.train import TrainConfig, build_networks
+    cfg = scale_slopes.recipe_loss(TrainConfig.preset("cpu-tiny", height=64, width=96, train_frames=12, train_sequences=2))
+    torch.manual_seed(0)
+    depth_net, pose_net = build_networks(cfg, "cpu")
+    got = scale_slopes.slopes(depth_net, pose_net, cfg, 2, refine=False)
+    for name in ("photo", "geometry", "smooth"):
+        assert abs(got[name][0]) < 1e-5, (name, got[name])
+    assert got["pose_cycle"][0] > 0
