@@ -1375,8 +1375,9 @@ refinement alone let the contact term run away with it (6.8 and 25.8 m per unit)
 better. All three tied gave seed 1000 0.0757 / 0.0926 / 0.0779 / 0.0829 / 0.1046 / 0.0882 on training
 seeds 0 to 5, mean 0.0870 against the recipe's 0.0894, δ1 mean 0.927 against 0.930; a second form
 (the cycle weighed per pair) 0.1032 / 0.0787 / 0.0915 / 0.1016 on seeds 1 to 4, mean 0.0938 against
-0.0880, δ1 0.923 against 0.931, and in the benchmark's own run (seed 0, two threads) 0.0744 — the
-only benchmark run under 0.08 — with δ1 0.9297, just short of 0.93. The floor had been doing
+0.0880, δ1 0.923 against 0.931, and a run of the benchmark script with it (seed 0, two threads)
+0.0744 — the only such run under 0.08 — with δ1 0.9297, just short of 0.93 (not the record
+section 5 prints, which is the recipe's). The floor had been doing
 something useful: at 4 to 5 m it also kept the oncoming car at 3 to 6 m from its loss minimum,
 $c/(c+v)$ of its depth, *nearer* than it is. With the unit free the car went there (log bias
 −0.21 to −0.46 at 3 to 6 m, against +0.21 at 3 to 4 m and −0.18 from 5 m in a run of the
