@@ -56,16 +56,15 @@ def recipe_loss(cfg):
     return replace(cfg, loss=loss, pose_refine=RECIPE["pose_refine"], pose_refine_stride=RECIPE["pose_refine_stride"])
 
 
-def slopes(depth_net, pose_net, cfg, batches: int, refine: bool) -> dict:
-    """{term: (mean, standard error) of d(weight·term)/ds over ``batches`` training batches}."""
+def slopes(depth_net, pose_net, cfg, data, batches: int, refine: bool) -> dict:
+    """{term: (mean, standard error) of d(weight·term)/ds over ``batches`` batches of ``data``
+    (cfg's training SnippetDataset, ``data.sources.training_datasets``)}."""
     from scdepth_mini.data.snippets import step_batches
-    from scdepth_mini.data.sources import training_datasets
     from scdepth_mini.train import SnippetModel, snippet_terms
     s = torch.zeros((), requires_grad=True)
     model = Scaled(SnippetModel(depth_net, pose_net, cfg.stack_frames, cfg.pose_passes).train(), s)
     weights = {"photo": cfg.loss.w_photo, "geometry": cfg.loss.w_geometry, "smooth": cfg.loss.w_smooth,
                "pose_cycle": cfg.loss.w_pose_cycle, "contact": cfg.loss.w_contact}
-    data, _ = training_datasets(cfg)
     got = {k: [] for k in TERMS}
     for _, batch in zip(range(batches), step_batches(data, cfg.batch_size, cfg.seed, range(batches), lambda x: x, 0)):
         terms = snippet_terms(model, batch, cfg, "cpu", refine=refine, floating=True)
@@ -80,6 +79,7 @@ def slopes(depth_net, pose_net, cfg, batches: int, refine: bool) -> dict:
 
 
 def main(argv=None) -> dict:
+    from scdepth_mini.data.sources import training_datasets
     from scdepth_mini.demo_model import shipped_checkpoint
     from scdepth_mini.train import load_checkpoint
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -92,9 +92,10 @@ def main(argv=None) -> dict:
     depth_net, pose_net, cfg = load_checkpoint(path)
     cfg = recipe_loss(cfg)
     print(f"{path}: {cfg.height}x{cfg.width}, {cfg.loss.num_scales} scale(s); d(weight·term)/ds, mean ± standard error")
+    data, _ = training_datasets(cfg)  # rendered once, for both modes
     result = {}
     for refine in (False, True):
-        result["refined" if refine else "plain"] = got = slopes(depth_net, pose_net, cfg, args.batches, refine)
+        result["refined" if refine else "plain"] = got = slopes(depth_net, pose_net, cfg, data, args.batches, refine)
         print("the refined poses (the correction D held fixed, in the network's unit)" if refine else "PoseNet's poses")
         for k, (m, se) in got.items():
             print(f"  {k:10s} {m:+.3e} ± {se:.1e}")

@@ -302,7 +302,8 @@ def test_scale_slopes_scales_depth_and_translation_together():
     cfg = scale_slopes.recipe_loss(TrainConfig.preset("cpu-tiny", height=64, width=96, train_frames=12, train_sequences=2))
     torch.manual_seed(0)
     depth_net, pose_net = build_networks(cfg, "cpu")
-    got = scale_slopes.slopes(depth_net, pose_net, cfg, 2, refine=False)
+    from scdepth_mini.data.sources import training_datasets
+    got = scale_slopes.slopes(depth_net, pose_net, cfg, training_datasets(cfg)[0], 2, refine=False)
     for name in ("photo", "geometry", "smooth"):
         assert abs(got[name][0]) < 1e-5, (name, got[name])
     assert got["pose_cycle"][0] > 0

@@ -25,11 +25,16 @@ def snippet(b=2, h=48, w=96, seed=0):
     return imgs, depths, poses, K.expand(b, 3, 3).contiguous()
 
 
+def on_scale(log_f, depths, poses):
+    """Every depth (each a list of its full and half size) and every translation × exp(log_f)."""
+    f = torch.exp(log_f)
+    return ([[d * f, F.avg_pool2d(d, 2) * f] for d in depths],
+            [torch.cat([P[:, :3] * f, P[:, 3:]], 1) for P in poses])
+
+
 def loss_at(log_f, imgs, depths, poses, K, cfg=CFG):
     """snippet_loss with every depth and every translation multiplied by exp(log_f)."""
-    f = torch.exp(log_f)
-    scaled = [[d * f, F.avg_pool2d(d, 2) * f] for d in depths]
-    moved = [torch.cat([P[:, :3] * f, P[:, 3:]], 1) for P in poses]
+    scaled, moved = on_scale(log_f, depths, poses)
     return snippet_loss(imgs[1], [imgs[0], imgs[2]], scaled[1], [scaled[0], scaled[2]], moved[:2], moved[2:], K, cfg)
 
 
@@ -92,9 +97,8 @@ def test_the_refinement_held_in_units_gives_the_loss_a_slope_along_the_scale():
     imgs, depths, poses, K = snippet(b=1)
     cfg = LossConfig(use_auto_mask=False, min_valid=0)
     s = torch.zeros((), dtype=torch.float64, requires_grad=True)
-    f = torch.exp(s)
-    scaled = [d * f for d in depths]
-    moved = [torch.cat([P[:, :3] * f, P[:, 3:]], 1) for P in poses]
+    scaled, moved = on_scale(s, depths, poses)
+    scaled = [d[0] for d in scaled]  # full size only: one loss scale
     plain = snippet_loss(imgs[1], [imgs[0], imgs[2]], scaled[1], [scaled[0], scaled[2]], moved[:2], moved[2:], K, cfg)
     assert abs(slopes(plain, s, ("photo",))["photo"]) < 1e-9 * float(plain.photo.detach())
     fwd, bwd = refine_snippet_poses(imgs[1], [imgs[0], imgs[2]], scaled[1], [scaled[0], scaled[2]],
