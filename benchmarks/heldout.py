@@ -139,6 +139,20 @@ def mover_bias_by_depth(pred, gt: np.ndarray, motion: np.ndarray, dataset: str =
     return out
 
 
+def mover_depth_by_frame(pred, gt: np.ndarray, motion: np.ndarray, dataset: str = "kitti") -> list:
+    """Per frame with mover pixels (inside the crop): the mover's median true depth and its median
+    predicted depth D̂·s in metres (s the frame's paper-protocol median scale), and their pixel count.
+    pred (N,1,h,w), gt (N,H,W) metres, motion (N,H,W) bool. Returns [{"frame", "pixels",
+    "true_m", "pred_m"}]: a predicted depth that stays put while the true one falls is a network
+    that learned one depth for the car's face, not its range (benchmarks/corridor_recipe.md)."""
+    out = []
+    for i, (r, d, m) in enumerate(frame_ratios("mover_depth_by_frame", pred, gt, np.asarray(motion, bool), dataset)):
+        if m.any():
+            out.append({"frame": i, "pixels": int(m.sum()), "true_m": float(np.median(d[m])),
+                        "pred_m": float(np.median(d[m] * np.exp(r[m])))})
+    return out
+
+
 LANDSCAPE_FACTORS = (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.2, 1.5)
 
 

@@ -49,7 +49,7 @@ from pathlib import Path
 import torch
 from scdepth_mini.cli.args import parse_size
 from figures import write_figures  # benchmarks/figures.py (the script's own folder)
-from heldout import error_split, mover_bias_by_depth, mover_landscape, score, true_networks  # benchmarks/heldout.py
+from heldout import error_split, mover_bias_by_depth, mover_depth_by_frame, mover_landscape, score, true_networks  # benchmarks/heldout.py
 from surfaces import depth_floor_share, surface_split  # benchmarks/surfaces.py
 
 
@@ -143,11 +143,11 @@ BASIN_SCALES = (1, 2, 4, 8)  # image sizes 1/k of the training size
 def where_the_error_sits(res, cfg) -> dict:
     """Seed 1000's AbsRel cut into the oncoming car and static depth ranges, per frame, and by
     surface (road, walls, buildings, parked cars, the car; surfaces.surface_split), with the share
-    of the car's pixels at DepthNet's least depth; the car's bias by its true depth; the photometric
-    error on the car's pixels as its depth is scaled, for the trained networks and for the true
-    depth and poses; and, for the same layout with the car parked, that error on its pixels within
-    4 m at 1/k of the size (heldout.error_split, mover_bias_by_depth, mover_landscape; book chapter
-    9 plots them)."""
+    of the car's pixels at DepthNet's least depth; the car's bias by its true depth, and its median
+    true and predicted depth per frame; the photometric error on the car's pixels as its depth is
+    scaled, for the trained networks and for the true depth and poses; and, for the same layout with
+    the car parked, that error on its pixels within 4 m at 1/k of the size (heldout.error_split,
+    mover_bias_by_depth, mover_depth_by_frame, mover_landscape; book chapter 9 plots them)."""
     from scdepth_mini.data import images_to_tensor, render_for
     from scdepth_mini.inference import predict_depths
     seq = render_for(cfg, 40, 1000)
@@ -157,11 +157,13 @@ def where_the_error_sits(res, cfg) -> dict:
                "frames": [{k: round(v, 4) for k, v in f.items()} for f in split["frames"]],
                "parts": [rounded_row(p) for p in split["parts"]]}
     bias = [{**b, "log_bias": round(b["log_bias"], 4)} for b in mover_bias_by_depth(pred, seq.depths, seq.motion_masks)]
+    by_frame = [rounded_row(r) for r in mover_depth_by_frame(pred, seq.depths, seq.motion_masks)]
     parked = render_for(cfg, 40, 1000, object_speed=0.0)
     basin = {str(k): mover_landscape(*true_networks(parked), parked, cfg.loss, BASIN_FACTORS, 0.02, k, (0.0, 4.0))
              for k in BASIN_SCALES}
     return {"seed1000_split": rounded, "seed1000_surfaces": [rounded_row(r) for r in surface_split(pred, seq)],
             "car_at_depth_floor": round(depth_floor_share(pred, seq.motion_masks), 4), "car_bias_by_depth": bias,
+            "car_depth_by_frame": by_frame,
             "car_landscape": mover_landscape(res.depth_net, res.pose_net, seq, cfg.loss),
             "car_landscape_true": mover_landscape(*true_networks(seq), seq, cfg.loss), "parked_car_basin": basin}
 

@@ -236,6 +236,27 @@ def test_mover_bias_by_depth_reads_a_planted_factor_per_range():
         heldout.mover_bias_by_depth(torch.from_numpy(pred)[:, None], gt, motion[:, :10])
 
 
+def test_mover_depth_by_frame_reads_a_constant_face():
+    """A mover at 2, 3, 4 m (frames 0-2, none in frame 3) predicted at 6 m in every frame, the
+    static pixels exact at 30 m (they set the median scale to 1): true 2 / 3 / 4 m, predicted 6 m
+    each time; the frame without the mover is left out."""
+    gt = np.full((4, 32, 64), 30.0, np.float32)
+    motion = np.zeros(gt.shape, bool)
+    motion[:3, 20:26, 10:20] = True
+    for f, d in enumerate((2.0, 3.0, 4.0)):
+        gt[f][motion[f]] = d
+    pred = gt.copy()
+    pred[motion] = 6.0
+    rows = heldout.mover_depth_by_frame(torch.from_numpy(pred)[:, None], gt, motion)
+    assert [r["frame"] for r in rows] == [0, 1, 2] and all(r["pixels"] == 60 for r in rows)
+    assert [r["true_m"] for r in rows] == pytest.approx([2.0, 3.0, 4.0])
+    assert [r["pred_m"] for r in rows] == pytest.approx([6.0] * 3, rel=1e-4)  # float32 log and exp
+    pred[motion] *= 2.0  # the static median is unchanged: the mover reads 12 m
+    assert heldout.mover_depth_by_frame(torch.from_numpy(pred)[:, None], gt, motion)[0]["pred_m"] == pytest.approx(12.0, rel=1e-4)
+    with pytest.raises(ValueError, match="mover_depth_by_frame"):
+        heldout.mover_depth_by_frame(torch.from_numpy(pred)[:, None], gt, motion[:, :10])
+
+
 def test_surface_labels_name_what_each_ray_hits():
     import surfaces
     from scdepth_mini.data import render_sequence
