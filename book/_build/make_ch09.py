@@ -1387,6 +1387,41 @@ purpose, rather than by the accident of where the unit settles, is the open ques
 """)
 
 md("""
+### One depth for the car's face
+
+Which runs meet 0.08, then? Look at the oncoming car's last seven frames in seed 1000, where it
+comes from 4.7 m to 2.4 m and fills up to a fifth of the image. Every network we probed gives its
+face about **one depth in all seven frames**, whatever its range: either near, 2.7 to 3.2 m, at or
+close to DepthNet's least depth, or far, 5.5 to 6.5 m, about the depth of the road in the image's
+bottom row. Over 28 runs (the recipe and its probes) the face's depth in frame 17 (true 3.2 m) and
+seed 1000's AbsRel correlate at 0.88: seven near runs average 0.078 (five of them ≤ 0.08), eighteen
+far ones 0.097 (none). The spread between training seeds *is* this choice, and which way a run goes
+follows its training layouts more than the change probed.
+
+It is not the loss that holds the car far. Scale the car's depth by $f$ in a far network's own
+close-car training snippets and the total loss keeps falling down to $f = 0.4$ (the photometric
+term wants the static-scene answer, $c/(c+v)$ of the true depth; geometry and contact resist less).
+Checkpoints show when the choice is made: by step 500 the refinement's pull (above) has pressed
+the road in the bottom row to the least depth, and the car's face sits on the road's depth. Later
+the road relaxes; on training seed 0 the face leaves it between steps 1250 and 1750 (6.3 → 4.4 m),
+on seed 1 it never does. A network that has to *learn* that a uniform green blob can be nearer than
+the nearest road does so late or not at all, and the near answer it finds is the loss's too-near
+minimum held up by the floor. The cell plots it for the benchmark's run.
+""")
+
+code("""
+rows = details.get("car_depth_by_frame")
+if rows:
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.plot([r["frame"] for r in rows], [r["true_m"] for r in rows], "k.-", label="true")
+    ax.plot([r["frame"] for r in rows], [r["pred_m"] for r in rows], "C3.-", label="predicted (median-scaled)")
+    ax.set(xlabel="seed 1000 frame", ylabel="the car's median depth (m)", title="the oncoming car in the benchmark's run")
+    ax.legend(); plt.show()
+else:
+    print("no 'car_depth_by_frame' in benchmarks/results.json yet (run benchmarks/long_corridor.py)")
+""")
+
+md("""
 > **Paper vs released code — evaluation**
 >
 > * **Two depth-metric scripts:** the release's `eval_depth.py` (published tables;
