@@ -1399,14 +1399,15 @@ far ones 0.097 (none). The spread between training seeds *is* this choice, and w
 follows its training layouts more than the change probed.
 
 It is not the loss that holds the car far. Scale the car's depth by $f$ in a far network's own
-close-car training snippets and the total loss keeps falling down to $f = 0.4$ (the photometric
+close-car training snippets (at PoseNet's poses) and the total loss keeps falling down to $f = 0.4$ (the photometric
 term wants the static-scene answer, $c/(c+v)$ of the true depth; geometry and contact resist less).
 Checkpoints show when the choice is made: by step 500 the refinement's pull (above) has pressed
 the road in the bottom row to the least depth, and the car's face sits on the road's depth. Later
 the road relaxes; on training seed 0 the face leaves it between steps 1250 and 1750 (6.3 → 4.4 m),
 on seed 1 it never does. A network that has to *learn* that a uniform green blob can be nearer than
 the nearest road does so late or not at all, and the near answer it finds is the loss's too-near
-minimum held up by the floor. The cell plots it for the benchmark's run.
+minimum held up by the floor. The cell plots it for the benchmark's run (the record section 5
+prints); the run recorded on 2026-12-24 is a near one, its face at the least depth from frame 13 on.
 """)
 
 code("""
