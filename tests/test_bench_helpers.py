@@ -251,6 +251,8 @@ def test_mover_depth_by_frame_reads_a_constant_face():
     assert [r["frame"] for r in rows] == [0, 1, 2] and all(r["pixels"] == 60 for r in rows)
     assert [r["true_m"] for r in rows] == pytest.approx([2.0, 3.0, 4.0])
     assert [r["pred_m"] for r in rows] == pytest.approx([6.0] * 3, rel=1e-4)  # float32 log and exp
+    half = heldout.mover_depth_by_frame(torch.from_numpy(pred * 0.5)[:, None], gt, motion)  # the frame's median scale undoes it
+    assert [r["pred_m"] for r in half] == pytest.approx([6.0] * 3, rel=1e-4)
     pred[motion] *= 2.0  # the static median is unchanged: the mover reads 12 m
     assert heldout.mover_depth_by_frame(torch.from_numpy(pred)[:, None], gt, motion)[0]["pred_m"] == pytest.approx(12.0, rel=1e-4)
     with pytest.raises(ValueError, match="mover_depth_by_frame"):
