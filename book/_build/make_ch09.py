@@ -1404,8 +1404,7 @@ term wants the static-scene answer, $c/(c+v)$ of the true depth; geometry and co
 Checkpoints show when the choice is made: by step 500 the refinement's pull (above) has pressed
 the road in the bottom row to the least depth, and the car's face sits on the road's depth. Later
 the road relaxes; on training seed 0 the face leaves it between steps 1250 and 1750 (6.3 → 4.4 m),
-on seed 1 it never does (nor without the refinement at all, where the road is never pressed
-there: the far seeds stay far). A network that has to *learn* that a uniform green blob can be nearer than
+on seed 1 it never does (nor without the refinement and its pull at all: the far seeds stay far). A network that has to *learn* that a uniform green blob can be nearer than
 the nearest road does so late or not at all, and the near answer it finds is the loss's too-near
 minimum held up by the floor. The cell plots it for the benchmark's run (the record section 5
 prints); the run recorded on 2026-12-24 is a near one, its face at the least depth from frame 13 on.
