@@ -25,7 +25,6 @@ from pathlib import Path
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-TERMS = ("photo", "geometry", "smooth", "pose_cycle", "contact")
 
 
 class Scaled(torch.nn.Module):
@@ -63,13 +62,12 @@ def slopes(depth_net, pose_net, cfg, data, batches: int, refine: bool) -> dict:
     from scdepth_mini.train import SnippetModel, snippet_terms
     s = torch.zeros((), requires_grad=True)
     model = Scaled(SnippetModel(depth_net, pose_net, cfg.stack_frames, cfg.pose_passes).train(), s)
-    weights = {"photo": cfg.loss.w_photo, "geometry": cfg.loss.w_geometry, "smooth": cfg.loss.w_smooth,
-               "pose_cycle": cfg.loss.w_pose_cycle, "contact": cfg.loss.w_contact}
-    got = {k: [] for k in TERMS}
+    weights = cfg.loss.term_weights()
+    got = {k: [] for k in weights}
     for _, batch in zip(range(batches), step_batches(data, cfg.batch_size, cfg.seed, range(batches), lambda x: x, 0)):
         terms = snippet_terms(model, batch, cfg, "cpu", refine=refine, floating=True)
-        for k in TERMS:
-            g = torch.autograd.grad(weights[k] * getattr(terms, k), s, retain_graph=True, allow_unused=True)[0]
+        for k, w in weights.items():
+            g = torch.autograd.grad(w * getattr(terms, k), s, retain_graph=True, allow_unused=True)[0]
             got[k].append(0.0 if g is None else float(g))
     out = {}
     for k, v in got.items():

@@ -65,6 +65,12 @@ class LossConfig:
             return self.min_valid
         return 10000 if self.profile == "official" else 0
 
+    def term_weights(self) -> dict:
+        """Each term of ``LossTerms`` with the weight it enters ``total`` by: {"photo", "geometry",
+        "smooth", "pose_cycle", "contact"} -> float (snippet_loss's sum)."""
+        return {"photo": self.w_photo, "geometry": self.w_geometry, "smooth": self.w_smooth,
+                "pose_cycle": self.w_pose_cycle, "contact": self.w_contact}
+
     def with_(self, **changes) -> "LossConfig":
         """A copy with some fields changed (the ablation switches)."""
         return replace(self, **changes)

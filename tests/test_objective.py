@@ -419,3 +419,16 @@ def test_ground_contact_term_is_the_mean_over_scales_of_the_targets_and_enters_t
         LossConfig(w_contact=1.0)
     with pytest.raises(ValueError, match="LossConfig.w_contact: expected a finite number ≥ 0"):
         LossConfig(w_contact=-1.0, floating_margin=0.15)
+
+
+def test_term_weights_rebuild_the_total():
+    """LossConfig.term_weights: every LossTerms term with its weight, in total = Σ w·term (Eq. 1 plus
+    the pose cycle and ground contact), for weights that are all different and nonzero."""
+    imgs, depths, poses, K = snippet(b=1, h=64, w=96)
+    cfg = LossConfig(w_photo=0.7, w_smooth=0.3, w_geometry=0.4, w_pose_cycle=0.2, w_contact=1.5,
+                     floating_margin=0.15, use_auto_mask=False)
+    terms = library(imgs, depths, poses, K, cfg)
+    weights = cfg.term_weights()
+    assert all(float(getattr(terms, k)) > 0 for k in weights)  # each weight is seen in the total
+    assert weights == {"photo": 0.7, "geometry": 0.4, "smooth": 0.3, "pose_cycle": 0.2, "contact": 1.5}
+    torch.testing.assert_close(terms.total, sum(w * getattr(terms, k) for k, w in weights.items()))

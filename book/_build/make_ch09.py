@@ -1341,8 +1341,7 @@ class OnScale(torch.nn.Module):
 
 def slope_table(batches, refine):
     model = OnScale(SnippetModel(depth_s, pose_s).train())
-    w = {"photo": 1.0, "geometry": cfg_s.loss.w_geometry, "smooth": cfg_s.loss.w_smooth,
-         "pose_cycle": cfg_s.loss.w_pose_cycle, "contact": cfg_s.loss.w_contact}
+    w = cfg_s.loss.term_weights()
     got = {k: [] for k in w}
     for _, batch in zip(range(batches), step_batches(slope_data, 2, 0, range(batches), lambda x: x, 0)):
         terms = snippet_terms(model, batch, cfg_s, "cpu", refine=refine)
