@@ -429,6 +429,6 @@ def test_term_weights_rebuild_the_total():
                      floating_margin=0.15, use_auto_mask=False)
     terms = library(imgs, depths, poses, K, cfg)
     weights = cfg.term_weights()
-    assert all(float(getattr(terms, k)) > 0 for k in weights)  # each weight is seen in the total
+    assert all(float(getattr(terms, k).detach()) > 0 for k in weights)  # each weight is seen in the total
     assert weights == {"photo": 0.7, "geometry": 0.4, "smooth": 0.3, "pose_cycle": 0.2, "contact": 1.5}
     torch.testing.assert_close(terms.total, sum(w * getattr(terms, k) for k, w in weights.items()))
