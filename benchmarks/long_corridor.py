@@ -18,7 +18,8 @@ stacked through each network (the same computation in less time), and from step 
 mask (pixels below the horizon nearer than the ground beneath them leave the loss: the oncoming car
 the loss puts at c/(c+v) of its depth; ``masks.floating_mask``, margin 0.05) with the ground-contact
 term pulling those pixels out onto the ground at their foot (``losses.ground_contact_loss``, weight
-2). Why each, the dated probes
+2), and for the last 300 steps (from step 1700, ``TrainConfig.late_ssim_start``) Eq. 2's SSIM weight
+0.5 instead of 0.85 (``late_ssim_weight``): more of the L1 part, whose gradient reaches the car. Why each, the dated probes
 behind them (seeds and figures), the changes that did not help and the run-to-run spread (eleven
 runs of the recipe before the floating mask: seed 1000 0.084 … 0.097, mean 0.090, sd about 0.005):
 benchmarks/corridor_recipe.md, and book chapter 9.
@@ -36,6 +37,7 @@ Usage: python benchmarks/long_corridor.py [--steps 2000] [--size 96x320] [--num-
                                           [--no-half-res-decoder] [--antialias] [--pose-refine N]
                                           [--pose-refine-stride S] [--no-stack-frames] [--pose-passes 1]
                                           [--floating-mask 0.05] [--floating-start 500] [--contact 2]
+                                          [--late-ssim-start 1700] [--late-ssim-weight 0.5]
 (``--batch-size 4 --steps 800 --no-half-res-decoder``: the recipe before the half-size decoder, 2026-12-18.)
 (``--size 64x224 --num-scales 2 --no-pyramid --steps 1200``: the recipe before 2026-12-18.)
 """
@@ -63,7 +65,7 @@ RECIPE = dict(steps=2000, train_sequences=20, lr=CORRIDOR["lr"], pose_lr=2e-3, n
               ema=0.99, pyramid=True, size=(96, 320), init_depth=None, auto_mask=False, batch_size=2,
               half_res_decoder=True, antialias=False, pose_refine=1,
               pose_refine_stride=2, stack_frames=True, pose_passes=2, floating_margin=0.05, floating_start=500,
-              contact=2.0)
+              contact=2.0, late_ssim_start=1700, late_ssim_weight=0.5)
 
 
 def recipe_config(**changes):
@@ -96,6 +98,7 @@ def setting(cfg) -> str:
             f"{'frames stacked, ' if cfg.stack_frames else ''}"
             f"{'one PoseNet pass per pair, ' if cfg.pose_passes == 1 else ''}"
             f"{floating(cfg) if loss.floating_margin is not None else ''}"
+            f"{'' if cfg.late_ssim_start is None else f'SSIM weight {cfg.late_ssim_weight} from step {cfg.late_ssim_start}, '}"
             f"{cfg.train_frames} frames from {cfg.train_sequences} layout(s)")
 
 
@@ -214,6 +217,11 @@ def main(argv=None) -> None:
                                            "in log depth (LossConfig.floating_margin; not in the paper; 0: off)")
     ap.add_argument("--floating-start", type=int, default=RECIPE["floating_start"],
                     help="the first step that drops floating pixels (TrainConfig.floating_start)")
+    ap.add_argument("--late-ssim-start", type=int, default=RECIPE["late_ssim_start"], metavar="STEP",
+                    help="from this step on SSIM's weight in Eq. 2 is --late-ssim-weight (TrainConfig.late_ssim_start; "
+                         "not in the paper; -1: never)")
+    ap.add_argument("--late-ssim-weight", type=float, default=RECIPE["late_ssim_weight"], metavar="W",
+                    help="that weight (TrainConfig.late_ssim_weight; 0: L1 alone)")
     ap.add_argument("--contact", type=float, default=RECIPE["contact"], metavar="W",
                     help="weight of the ground-contact term pulling floating pixels onto the ground beneath them "
                          "(LossConfig.w_contact; not in the paper; 0: off, and off with --floating-mask 0)")
@@ -221,7 +229,8 @@ def main(argv=None) -> None:
     torch.set_num_threads(2)
     figures, details = corridor_run(**{**{k: getattr(args, k) for k in RECIPE}, "pose_lr": args.pose_lr or None,
                                        "floating_margin": args.floating_margin or None,
-                                       "contact": args.contact if args.floating_margin else 0.0})
+                                       "contact": args.contact if args.floating_margin else 0.0,
+                                       "late_ssim_start": None if args.late_ssim_start < 0 else args.late_ssim_start})
     print(figures)
     figures["_meta"] = {"title": "Corridor from scratch, 2 CPU threads",
                         "targets": {"corridor_abs_rel": "≤ 0.08", "corridor_a1": "≥ 0.93", "corridor_minutes": "≤ 10"},

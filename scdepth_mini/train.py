@@ -136,14 +136,16 @@ def build_optimizer(cfg: TrainConfig, depth_net: DepthNet, pose_net: PoseNet) ->
     return torch.optim.Adam(groups, lr=cfg.lr, betas=(0.9, 0.999), fused=fused or None)
 
 
-def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False, floating: bool = True):
+def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False, floating: bool = True,
+                  late: bool = False):
     """Eq. 1's terms (:class:`~scdepth_mini.objective.LossTerms`) of a collated batch: images
     normalised, ``model`` (a SnippetModel) run on target and sources, the poses PoseNet's or,
     with ``pose_source="gt"``, the snippets' true T_src_tgt (B,S,4,4), scaled, and its inverse.
     ``refine``: PoseNet's poses refined first (``cfg.pose_refine`` Gauss-Newton steps each on
     every ``cfg.pose_refine_stride``-th pixel, :func:`~scdepth_mini.pose_refine.refine_snippet_poses`).
     ``floating`` False: the loss keeps the floating pixels, and has no ground-contact term, even when
-    ``cfg.loss.floating_margin`` is set (before ``cfg.floating_start``)."""
+    ``cfg.loss.floating_margin`` is set (before ``cfg.floating_start``). ``late``: Eq. 2's SSIM
+    weight is ``cfg.late_ssim_weight`` (from ``cfg.late_ssim_start`` on; 0: the clamped L1 alone)."""
     img_tgt = normalize(batch.img_tgt.to(device))
     srcs = [normalize(batch.imgs_src[:, s].to(device)) for s in range(batch.imgs_src.shape[1])]
     depth_tgt, depths_src, poses, poses_inv = model(img_tgt, srcs)
@@ -158,15 +160,16 @@ def snippet_terms(model, batch, cfg: TrainConfig, device, refine: bool = False, 
                                                 cfg.pose_refine_stride)
     content = None if batch.content_src is None else [batch.content_src[:, s].to(device) for s in range(len(srcs))]
     loss = cfg.loss if floating else replace(cfg.loss, floating_margin=None, w_contact=0.0)
+    loss = replace(loss, ssim_weight=float(cfg.late_ssim_weight)) if late else loss
     return snippet_loss(img_tgt, srcs, depth_tgt, depths_src, poses, poses_inv, batch.K.to(device), loss, content)
 
 
 def train_step(model, batch, cfg: TrainConfig, optimizer, device, refine: bool = False,
-               floating: bool = True) -> dict:
+               floating: bool = True, late: bool = False) -> dict:
     """One Adam step on a collated batch (PoseNet's poses refined first with ``refine``, floating
-    pixels dropped with ``floating``, see
+    pixels dropped with ``floating``, SSIM weighed ``cfg.late_ssim_weight`` with ``late``, see
     :func:`snippet_terms`); returns the loss terms as floats."""
-    terms = snippet_terms(model, batch, cfg, device, refine, floating)
+    terms = snippet_terms(model, batch, cfg, device, refine, floating, late)
     optimizer.zero_grad(set_to_none=True)
     terms.total.backward()
     optimizer.step()
@@ -238,7 +241,8 @@ def train(cfg: TrainConfig, out_dir: "str | Path | None" = None, resume: "str | 
                            lambda items: distributed.shard(items, world), cfg.workers)
     for step, batch in zip(bar, batches):
         terms = train_step(model, batch, cfg, optimizer, device, refine=step >= cfg.pose_refine_start,
-                           floating=step >= cfg.floating_start)
+                           floating=step >= cfg.floating_start,
+                           late=cfg.late_ssim_start is not None and step >= cfg.late_ssim_start)
         if average is not None:
             average.update(nets)
         history.append(distributed.mean_over_ranks(terms, world, device))

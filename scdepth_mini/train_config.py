@@ -59,6 +59,8 @@ class TrainConfig:
     pose_refine_start: int = 300     # the first step that refines (DepthNet's depth roughly right by then)
     pose_refine_stride: int = 1      # the refinement fits every s-th pixel along each axis (about s² times cheaper)
     floating_start: int = 500        # the first step whose loss drops floating pixels and pulls them down (loss.floating_margin, w_contact)
+    late_ssim_start: "int | None" = None  # NOT the release: from this step on Eq. 2's SSIM weight is late_ssim_weight (None: never)
+    late_ssim_weight: float = 0.0    # loss.ssim_weight from late_ssim_start on (0: the clamped L1 alone)
     stack_frames: bool = False       # one call of each network a step, inputs stacked, BatchNorm per frame (faster)
     pose_passes: int = 2             # PoseNet passes a pair: 2 both ways (the release); 1 (NOT the release) T_tgt_src = T_src_tgt⁻¹
     seed: int = 0
@@ -82,6 +84,11 @@ class TrainConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise ValueError(f"TrainConfig.{name}: expected an int ≥ {least}, got {value!r}")
+        start, late = self.late_ssim_start, self.late_ssim_weight
+        if start is not None and (isinstance(start, bool) or not isinstance(start, int) or start < 0):
+            raise ValueError(f"TrainConfig.late_ssim_start: expected None or an int ≥ 0, got {start!r}")
+        if isinstance(late, bool) or not isinstance(late, (int, float)) or not 0 <= late <= 1:
+            raise ValueError(f"TrainConfig.late_ssim_weight: expected a number in [0, 1], got {late!r}")
         for name in ("lr",) + (("pose_lr",) if self.pose_lr is not None else ()):
             value = getattr(self, name)
             if not (isinstance(value, float) and math.isfinite(value) and value > 0):

@@ -129,6 +129,15 @@ def test_recipe_config_maps_every_recipe_key_and_the_command_line_defaults_give_
     assert "floating" not in long_corridor.setting(long_corridor.recipe_config(**seen))
     long_corridor.main(["--floating-mask", "0.3", "--floating-start", "0", "--contact", "0"])
     assert "floating pixels dropped (margin 0.3 from step 0)" in long_corridor.setting(long_corridor.recipe_config(**seen))
+    long_corridor.main([])
+    cfg = long_corridor.recipe_config(**seen)
+    assert (cfg.late_ssim_start, cfg.late_ssim_weight) == (1700, 0.5)
+    assert "SSIM weight 0.5 from step 1700" in long_corridor.setting(cfg)
+    long_corridor.main(["--late-ssim-start", "-1"])
+    assert long_corridor.recipe_config(**seen).late_ssim_start is None
+    assert "SSIM weight" not in long_corridor.setting(long_corridor.recipe_config(**seen))
+    long_corridor.main(["--late-ssim-weight", "0"])
+    assert long_corridor.recipe_config(**seen).late_ssim_weight == 0.0
 
 
 def test_bound_runs_train_the_benchmark_recipe_and_return_its_averaged_networks():

@@ -421,3 +421,47 @@ def test_train_drops_floating_pixels_from_floating_start_on(monkeypatch):
         train(dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, floating_margin=0.15)), progress=False)
         counts[start] = len(calls)
     assert counts[3] == 0 and counts[2] > 0 and counts[0] == 3 * counts[2], counts
+
+
+def test_late_ssim_weight_sets_eq2s_mix_from_its_step_on(monkeypatch, tmp_path):
+    """snippet_terms(late=True), the steps from TrainConfig.late_ssim_start on, give each pair's
+    photometric map as ((1 − w)·clamp(|I_t − I'_t|, 0, 1) + w·SSIM map)·M_s with w =
+    late_ssim_weight (0: the clamped L1 alone), the other terms unchanged; train() uses w at exactly
+    those steps (of 3 steps, from start 2: a third of the steps' photometric maps, the final
+    validation keeps 0.85); the CLI's flags reach the checkpoint; bad values are errors."""
+    import dataclasses
+    from scdepth_mini import cli, losses
+    from scdepth_mini.data import normalize
+    from scdepth_mini.data.snippets import step_batches
+    from scdepth_mini.data.sources import training_datasets
+    from scdepth_mini.train import SnippetModel, build_networks, snippet_terms
+    cfg = tiny()
+    model = SnippetModel(*build_networks(cfg, torch.device("cpu"))).eval()
+    batch = next(iter(step_batches(training_datasets(cfg)[0], 2, 0, range(1))))
+    with torch.no_grad():
+        mixed = snippet_terms(model, batch, cfg, "cpu")
+        for w in (0.0, 0.5):
+            late = snippet_terms(model, batch, dataclasses.replace(cfg, late_ssim_weight=w), "cpu", late=True)
+            first = late.pairs[0]  # target ← source 0
+            tgt = normalize(batch.img_tgt)
+            eq2 = (1 - w) * (tgt - first.warp.img).abs().clamp(0, 1) + w * losses.ssim_loss_map(tgt, first.warp.img)
+            assert torch.allclose(first.photo_map, eq2 * first.self_mask, atol=1e-6)
+            assert not torch.allclose(mixed.pairs[0].photo_map, first.photo_map, atol=1e-3)
+            assert torch.equal(late.geometry, mixed.geometry) and torch.equal(late.smooth, mixed.smooth)
+    weights = []
+    real = losses.photometric_map
+    monkeypatch.setattr(losses, "photometric_map", lambda a, b, w=0.85, st="ssim": weights.append(w) or real(a, b, w, st))
+    train(tiny(steps=3, late_ssim_start=2, late_ssim_weight=0.3), progress=False)
+    at_late, at_paper = weights.count(0.3), weights.count(0.85)
+    assert at_late > 0 and at_late + at_paper == len(weights), weights
+    weights.clear()
+    train(tiny(steps=3), progress=False)  # without: 3 steps' maps and the validation's, all at 0.85
+    assert set(weights) == {0.85} and len(weights) - at_paper == at_late  # exactly one step's maps were late
+    for name, bad in (("late_ssim_start", -1), ("late_ssim_start", 1.5), ("late_ssim_weight", 1.5),
+                      ("late_ssim_weight", True)):
+        with pytest.raises(ValueError, match=f"TrainConfig.{name}: expected"):
+            tiny(**{name: bad})
+    assert cli.main(["train", "--preset", "cpu-tiny", "--out", str(tmp_path), "--size", "64x96", "--steps", "1",
+                     "--late-ssim-start", "0", "--late-ssim-weight", "0.25"]) == 0
+    saved = load_checkpoint(tmp_path / "last.pt")[2]
+    assert (saved.late_ssim_start, saved.late_ssim_weight) == (0, 0.25)

@@ -83,6 +83,9 @@ def _add_train(sub) -> None:
                         "in log depth, e.g. 0.15: oncoming cars (not in the paper; default off)")
     p.add_argument("--floating-start", type=int, metavar="STEP",
                    help="the first training step that drops floating pixels (default 500)")
+    p.add_argument("--late-ssim-start", type=int, metavar="STEP",
+                   help="from this training step on, SSIM's weight in Eq. 2 is --late-ssim-weight (not in the paper)")
+    p.add_argument("--late-ssim-weight", type=float, metavar="W", help="that weight (default 0: L1 alone)")
     p.add_argument("--contact", type=float, metavar="W",
                    help="weight of the ground-contact term pulling floating pixels onto the ground beneath them "
                         "(needs --floating-mask, its margin; not in the paper; default 0 = off)")
@@ -211,6 +214,7 @@ def _train_config(args: argparse.Namespace):
                                   pose_refine_start=args.pose_refine_start,
                                   pose_refine_stride=args.pose_refine_stride, stack_frames=args.stack_frames,
                                   pose_passes=args.pose_passes, floating_start=args.floating_start,
+                                  late_ssim_start=args.late_ssim_start, late_ssim_weight=args.late_ssim_weight,
                                   data=args.data, data_step=args.data_step, data_fov=args.fov,
                                   workers=args.workers).items()
             if v is not None}
