@@ -1406,7 +1406,8 @@ the road relaxes; on training seed 0 the face leaves it between steps 1250 and 1
 on seed 1 it never does (nor without the refinement and its pull at all: the far seeds stay far). A network that has to *learn* that a uniform green blob can be nearer than
 the nearest road does so late or not at all, and the near answer it finds is the loss's too-near
 minimum held up by the floor. The cell plots it for the benchmark's run (the record section 5
-prints); the run recorded on 2026-12-24 is a near one, its face at the least depth from frame 13 on.
+prints); the run recorded on 2026-12-25 is a near one, its face at 3.5 to 3.6 m from frame 14 to 19
+(true 4.7 to 2.8 m), at 5.9 m in frame 20 (true 2.5 m).
 """)
 
 code("""
@@ -1419,6 +1420,59 @@ if rows:
     ax.legend(); plt.show()
 else:
     print("no 'car_depth_by_frame' in benchmarks/results.json yet (run benchmarks/long_corridor.py)")
+""")
+
+md("""
+### Less SSIM at the end (not in the paper)
+
+What does let a far face go? Train a far network on for 300 steps with one part of the loss changed
+at a time: without $M_s$, without $L_G$, without smoothness the face stays on the road (5.4 to 6 m
+in frame 17); with Eq. 2's L1 part alone, no SSIM, it comes to 4.5 m and seed 1000's AbsRel drops
+from 0.097 to 0.084. The reason is in the gradients. On a nearly uniform face SSIM's window
+statistics say little, and SSIM's gradient lives on the textured road and walls; L1's reaches the
+car's colour. On the far network's close-car training snippets both push the car nearer about
+equally (a signed sum of 2.6 with L1, 2.2 with SSIM), but relative to the gradient on the static
+scene below the horizon the push is 0.28 with L1 and 0.085 with SSIM. Adam takes steps of about the
+same size whatever the gradient's scale, so what counts is that share: the car is three times
+louder under L1. The cell measures the same two sums on the shipped checkpoint (a smaller, shorter
+run than the recipe's; its share need not be three times), at seed 1000's frames with the car
+within 4 m.
+
+Trained with L1 alone from the start the car does come near, but the façades and the road lose
+their sharpness (δ1 0.91). With L1 alone for the last 300 steps seed 1000's AbsRel falls on four
+training seeds (mean 0.080 against 0.085) and δ1 slips to 0.930 on the left wall and the buildings.
+SSIM at half weight, 0.5 instead of 0.85, for the last 300 steps keeps both: mean 0.082 with δ1
+0.936 (0.934 before), better on three seeds of four. The recipe does that now
+(`TrainConfig.late_ssim_start` 1700, `late_ssim_weight` 0.5; the probes and their figures are in
+benchmarks/corridor_recipe.md).
+""")
+
+code("""
+from scdepth_mini.data import render_for
+from scdepth_mini.data.tensors import normalize
+from scdepth_mini.objective import snippet_loss
+
+car_seq = render_for(cfg_s, 40, 1000)
+K_car = torch.as_tensor(car_seq.K, dtype=torch.float32)
+car_model = SnippetModel(depth_s, pose_s).eval()
+full_size = lambda d: d if torch.is_tensor(d) else d[0]
+for name, w in (("L1 alone", 0.0), ("SSIM alone", 1.0)):
+    loss_w = replace(cfg_s.loss, num_scales=1, ssim_weight=w, floating_margin=None, w_contact=0.0)
+    car = static = 0.0
+    for t in (17,) if FAST else range(15, 20):
+        imgs = normalize(images_to_tensor(car_seq.images[t - 1:t + 2]))
+        tgt, srcs = imgs[1:2], [imgs[0:1], imgs[2:3]]
+        with torch.no_grad():
+            d_t, d_s, P, P_inv = car_model(tgt, srcs)
+        log_d = full_size(d_t).log().requires_grad_(True)
+        photo = snippet_loss(tgt, srcs, log_d.exp(), [full_size(d) for d in d_s], P, P_inv, K_car, loss_w).photo
+        g = torch.autograd.grad(photo, log_d)[0][0, 0]   # > 0: the loss wants that pixel nearer
+        on_car = torch.as_tensor(car_seq.motion_masks[t], dtype=torch.float32)
+        below = (torch.arange(g.shape[0])[:, None] > car_seq.K[1, 2]).float()
+        car += float((g * on_car).sum())
+        static += float((g.abs() * (1 - on_car) * below).sum())
+    print(f"{name:10s}: push on the car {car:+.3f}, |gradient| on the static scene below the horizon "
+          f"{static:.3f}, share {car / static:+.3f}")
 """)
 
 md("""
@@ -1465,6 +1519,10 @@ md("""
   pushes it away. Taking that slope out of their gradients leaves the unit to the start and the
   data, but over several seeds it was no better: the floor it removes also held the oncoming car
   off its too-near loss minimum.
+* A network that has once put the close car on the road keeps it there: SSIM's gradient lives on
+  texture, and the car has little. Eq. 2 with SSIM at 0.5 instead of 0.85 for the last 300 steps
+  gives L1, which sees the car's colour, more say; over four training seeds seed 1000's AbsRel fell
+  by about 0.003 and δ1 held, and the benchmark trains that way.
 * Which of Table 2's and Table 5's claims reproduce in miniature is printed in section 5
   from the measured records, with the spread between seeds next to each gap: at this
   budget, one seed's difference is often smaller than the noise.
