@@ -1439,8 +1439,9 @@ run than the recipe's; its share need not be three times), at seed 1000's frames
 within 4 m.
 
 Trained with L1 alone from the start the car does come near, but the façades and the road lose
-their sharpness (δ1 0.91). With L1 alone for the last 300 steps seed 1000's AbsRel falls on four
-training seeds (mean 0.080 against 0.085) and δ1 slips to 0.930 on the left wall and the buildings.
+their sharpness (δ1 0.91). With L1 alone for the last 300 steps seed 1000's AbsRel falls on three
+of four training seeds (mean 0.080 against 0.085), but δ1 slips (mean 0.930 against 0.934: the left
+wall and the buildings lose it).
 SSIM at half weight, 0.5 instead of 0.85, for the last 300 steps keeps both: mean 0.082 with δ1
 0.936 (0.934 before), better on three seeds of four. The recipe does that now
 (`TrainConfig.late_ssim_start` 1700, `late_ssim_weight` 0.5; the probes and their figures are in
