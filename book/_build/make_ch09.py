@@ -1442,10 +1442,12 @@ Trained with L1 alone from the start the car does come near, but the façades an
 their sharpness (δ1 0.91). With L1 alone for the last 300 steps seed 1000's AbsRel falls on three
 of four training seeds (mean 0.080 against 0.085), but δ1 slips (mean 0.930 against 0.934: the left
 wall and the buildings lose it).
-SSIM at half weight, 0.5 instead of 0.85, for the last 300 steps keeps both: mean 0.082 with δ1
-0.936 (0.934 before), better on three seeds of four. The recipe does that now
-(`TrainConfig.late_ssim_start` 1700, `late_ssim_weight` 0.5; the probes and their figures are in
-benchmarks/corridor_recipe.md).
+SSIM at half weight, 0.5 instead of 0.85, for the last 300 steps keeps both: over six training
+seeds seed 1000's AbsRel averages 0.086 (0.089 before), better on five of six, and δ1 0.933 (0.930).
+The recipe does that now (`TrainConfig.late_ssim_start` 1700, `late_ssim_weight` 0.5; the probes and
+their figures are in benchmarks/corridor_recipe.md), and its benchmark run meets all three targets.
+Two of the six seeds meet 0.08 as well; on the others the car's face still sits too far, so the
+choice above remains the spread between runs.
 """)
 
 code("""
@@ -1522,8 +1524,9 @@ md("""
   off its too-near loss minimum.
 * A network that has once put the close car on the road keeps it there: SSIM's gradient lives on
   texture, and the car has little. Eq. 2 with SSIM at 0.5 instead of 0.85 for the last 300 steps
-  gives L1, which sees the car's colour, more say; over four training seeds seed 1000's AbsRel fell
-  by about 0.003 and δ1 held, and the benchmark trains that way.
+  gives L1, which sees the car's colour, more say; over six training seeds seed 1000's AbsRel fell
+  by about 0.004 and δ1 held, and the benchmark trains that way (its run meets AbsRel ≤ 0.08, δ1 ≥
+  0.93 and 10 minutes; two of the six seeds do too).
 * Which of Table 2's and Table 5's claims reproduce in miniature is printed in section 5
   from the measured records, with the spread between seeds next to each gap: at this
   budget, one seed's difference is often smaller than the noise.
